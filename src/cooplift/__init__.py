@@ -1,0 +1,21 @@
+"""cooplift: simulation and control of quadcopter teams that carry a payload together.
+
+    import cooplift as cl
+    sc = cl.load_scenario("thesis/3.2.2")
+    traj = cl.simulate(sc)
+    traj.summary()
+"""
+
+__version__ = "0.1.0"
+
+from . import _jitcache  # noqa: E402
+
+_jitcache.configure()
+
+
+from .scenario import Scenario, ScenarioError, builtin_names, load_scenario, variant  # noqa: E402
+from .simulate import SimulationFailed, simulate  # noqa: E402
+from .trajectory import Trajectory  # noqa: E402
+
+__all__ = ["Scenario", "ScenarioError", "SimulationFailed", "Trajectory", "builtin_names",
+           "load_scenario", "simulate", "variant", "__version__"]

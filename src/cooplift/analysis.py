@@ -1,0 +1,83 @@
+"""Metrics of a run: claim checks, convergence times, Lyapunov monotonicity."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scenario import Claim
+
+
+def claim_series(traj, claim: Claim) -> np.ndarray:
+    """The time series a claim is about: shape (K, A) with one column per agent checked
+    (one column for team signals or ``agent = "sum"``)."""
+    x = np.asarray(traj[claim.signal], dtype=float)
+    per_agent = x.ndim >= 2 and x.shape[1] == traj.n_agents and claim.signal not in (
+        "x_c", "v_c", "acc_c", "f_sum", "v_d", "shape")
+    if claim.signal in ("v_d", "shape"):
+        x = x[:, 0]
+    if per_agent:
+        if claim.agent == "sum":
+            x = x.sum(axis=1)[:, None]
+        elif isinstance(claim.agent, int):
+            x = x[:, claim.agent - 1][:, None]
+    else:
+        x = x[:, None]
+    if claim.norm:
+        x = np.linalg.norm(x, axis=-1) if x.ndim == 3 else np.abs(x)
+    elif x.ndim == 3:
+        x = x[:, :, claim.component or 0]
+    return x
+
+
+def check_claim(traj, claim: Claim) -> dict:
+    """Measure one claim on a trajectory; ``status`` is pass, fail or erratum."""
+    x = claim_series(traj, claim)
+    t = traj.t
+    if claim.kind == "final":
+        vals = x[-1]
+        worst = vals[np.argmax(np.abs(vals - claim.expected))]
+        passed = abs(worst - claim.expected) <= claim.tolerance
+    elif claim.kind == "settle":
+        w = x[t >= claim.after]
+        dev = np.abs(w - claim.expected) if w.size else np.array([np.inf])
+        worst = float(w.flat[np.argmax(dev)]) if w.size else float("nan")
+        passed = bool(w.size) and dev.max() <= claim.tolerance
+    elif claim.kind == "max":
+        w = x[t >= claim.after]
+        worst = float(w.max()) if w.size else float("nan")
+        passed = bool(w.size) and worst <= claim.expected + claim.tolerance
+    else:  # monotone: the largest increase between successive samples after `after`
+        w = x[t >= claim.after]
+        worst = float(np.diff(w, axis=0).max()) if w.shape[0] > 1 else 0.0
+        passed = worst <= claim.tolerance
+    ran = traj.ok and traj.t[-1] >= traj.meta["scenario"]["simulation"]["t_final"] - 1e-9
+    passed = bool(passed and (ran or claim.kind == "monotone"))
+    status = "pass" if passed else ("erratum" if claim.erratum else "fail")
+    if claim.erratum and passed:
+        status = "fail"  # the thesis claim was expected not to hold: it held, so look again
+    return {"name": claim.name, "expected": claim.expected, "measured": float(worst),
+            "tolerance": claim.tolerance, "kind": claim.kind, "passed": passed,
+            "status": status, "erratum": claim.erratum}
+
+
+def check_claims(traj) -> list[dict]:
+    """Every claim of the trajectory's scenario, measured."""
+    claims = [Claim.model_validate(c) for c in traj.meta.get("scenario", {}).get("claims", [])]
+    return [check_claim(traj, c) for c in claims]
+
+
+def settling_time(t: np.ndarray, x: np.ndarray, target, band: float) -> float:
+    """First time after which ``|x - target| <= band`` holds for good (inf if never)."""
+    dev = np.abs(np.asarray(x) - target)
+    dev = dev.reshape(dev.shape[0], -1).max(axis=1)
+    outside = np.nonzero(dev > band)[0]
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == len(t) - 1:
+        return float("inf")
+    return float(t[outside[-1] + 1])
+
+
+def max_increase(x: np.ndarray) -> float:
+    """Largest increase between successive samples (<= 0 for a non-increasing series)."""
+    return float(np.diff(np.asarray(x)).max())

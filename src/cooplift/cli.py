@@ -1,0 +1,141 @@
+"""The ``cooplift`` command line: list, run, reproduce."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Simulate and control teams of quadcopters that carry a payload together.")
+err = Console(stderr=True)
+out = Console()
+
+
+def _fail(message: str, code: int = 2):
+    err.print(f"error: {message}", markup=False, highlight=False, soft_wrap=True)
+    raise typer.Exit(code)
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_name(f".{path.name}.part")
+    tmp.write_text(json.dumps(data, indent=2, default=float))
+    os.replace(tmp, path)
+
+
+def _progress():
+    return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
+                    TimeElapsedColumn(), console=err, transient=True)
+
+
+def run_one(sc, out_dir: Path, formats=("png",), progress=None) -> dict:
+    """Simulate a scenario and write trajectory.npz, summary.json and its figures to out_dir."""
+    from .plot import save_figures
+    from .simulate import simulate
+
+    traj = simulate(sc, progress=progress)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    traj.save(out_dir / "trajectory.npz")
+    summary = traj.summary()
+    _write_json(out_dir / "summary.json", summary)
+    from .plot.figures import FIGURES
+
+    save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
+    return summary
+
+
+@app.command("list")
+def list_scenarios():
+    """List the built-in scenarios with their titles."""
+    from .scenario import builtin_names, load_scenario
+
+    for name in builtin_names():
+        out.print(f"{name:28s} {load_scenario(name).title}", markup=False, highlight=False)
+
+
+@app.command()
+def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or TOML file"),
+        out_dir: Path = typer.Option(..., "--out", help="directory for the results"),
+        csv: bool = typer.Option(False, "--csv", help="also write trajectory.csv"),
+        pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF")):
+    """Run one scenario: writes trajectory.npz, summary.json and the scenario's figures.
+
+    Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
+    is still written), 2 for bad input (nothing is written)."""
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as e:
+        _fail(str(e))
+    with _progress() as bar:
+        task = bar.add_task(sc.name, total=1.0, info=f"{sc.simulation.t_final:g} s simulated")
+        summary = run_one(sc, out_dir, ("png", "pdf") if pdf else ("png",),
+                          progress=lambda f: bar.update(task, completed=f))
+    if csv:
+        from .trajectory import Trajectory
+
+        Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+    claims = summary["claims"]
+    npass = sum(c["status"] != "fail" for c in claims)
+    timing = summary["timing"]
+    out.print(f"{sc.name}: {timing['simulated_s']:.2f} s simulated in {timing['wall_s']:.3f} s "
+              f"(compile {timing['compile_s']:.2f} s), claims {npass}/{len(claims)} -> {out_dir}",
+              markup=False, highlight=False)
+    if not summary["status"]["ok"]:
+        _fail(summary["status"]["message"], 1)
+
+
+@app.command()
+def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="output directory"),
+              only: Optional[str] = typer.Option(None, help="comma-separated experiments, "
+                                                 "e.g. 3.2.2,4.2.5"),
+              pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF")):
+    """Run every thesis experiment: figures, summaries, claims.json and report.html.
+
+    Exit code 0 when every claim passes or is a documented erratum, 1 when any fails."""
+    from .report import write_report
+    from .scenario import builtin_names, load_scenario
+
+    names = [n for n in builtin_names() if n.startswith("thesis/")]
+    if only:
+        wanted = [w.strip() for w in only.split(",") if w.strip()]
+        unknown = [w for w in wanted if f"thesis/{w}" not in names]
+        if unknown:
+            _fail(f"--only: unknown experiment(s) {', '.join(unknown)}; known: "
+                  f"{', '.join(n.removeprefix('thesis/') for n in names)}")
+        names = [f"thesis/{w}" for w in wanted]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = []
+    with _progress() as bar:
+        overall = bar.add_task("reproduce", total=len(names), info="")
+        for name in names:
+            sc = load_scenario(name)
+            t0 = time.perf_counter()
+            task = bar.add_task(f"  {name}", total=1.0, info="")
+            summary = run_one(sc, out_dir / name.removeprefix("thesis/"),
+                              ("png", "pdf") if pdf else ("png",),
+                              progress=lambda f, task=task: bar.update(task, completed=f))
+            bar.remove_task(task)
+            wall = time.perf_counter() - t0
+            claims = summary["claims"]
+            ok = sum(c["status"] != "fail" for c in claims)
+            bar.console.print(f"{name:24s} {summary['timing']['simulated_s']:6.1f} s simulated "
+                              f"{wall:7.2f} s wall  claims {ok}/{len(claims)}",
+                              markup=False, highlight=False)
+            results.append((sc, summary))
+            bar.advance(overall)
+    write_report(results, out_dir)
+    failed = sum(c["status"] == "fail" for _, s in results for c in s["claims"])
+    total = sum(len(s["claims"]) for _, s in results)
+    out.print(f"{total - failed}/{total} claims hold (or are documented errata); report: "
+              f"{out_dir / 'report.html'}", markup=False, highlight=False)
+    if failed:
+        raise typer.Exit(1)
+

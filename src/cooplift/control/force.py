@@ -1,0 +1,27 @@
+"""Decentralized force laws: known mass (3.1)-(3.3), adaptive mass (4.1)-(4.3), lift consensus
+(4.16)-(4.24)."""
+
+from __future__ import annotations
+
+from numba import njit
+
+
+@njit(cache=True, error_model="numpy")
+def commanded_force(Gamma, v, v_d, f_d, m, g, out):
+    """Force command F_i = -Gamma_i (x_i' - v^d) + f_i^d + m_i g e3 (3.1), (4.2), (4.22)."""
+    for j in range(3):
+        out[j] = f_d[j] - (Gamma[j, 0] * (v[0] - v_d[0]) + Gamma[j, 1] * (v[1] - v_d[1])
+                           + Gamma[j, 2] * (v[2] - v_d[2]))
+    out[2] += m * g
+
+
+@njit(cache=True, error_model="numpy")
+def mass_estimate_rate(gain, sign, xi_z, consensus):
+    """Rate of agent i's payload-mass estimate, ``gain (sign xi_z - (L M_hat)_i)``.
+
+    ``xi_z = (x_i' - v^d)^T e3`` and ``consensus = (L M_hat)_i`` with L the graph Laplacian
+    (4.21). With sign = -1 and no graph this is the adaptive law (4.1) with the sign its proof
+    (4.14) needs (the thesis prints +gamma, which diverges: DESIGN.md section 6); with the
+    graph it is the lift-consensus law (4.16), since sum_{j in N_i} (M_j - M_i) = -(L M)_i.
+    """
+    return gain * (sign * xi_z - consensus)

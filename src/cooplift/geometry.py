@@ -1,0 +1,189 @@
+"""Rotations: hat/vee, ZYX Euler angles (2.11), unit quaternions (5.1)-(5.4), SO(3) errors.
+
+Conventions (DESIGN.md section 5): Euler angles are stored as ``Phi = (phi, theta, psi)``
+(roll, pitch, yaw) and compose as ``R = Rz(psi) Ry(theta) Rx(phi)``; quaternions are scalar
+first, ``q = [q0, qv]``. Every function is compiled with numba and also runs uncompiled
+under ``NUMBA_DISABLE_JIT=1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+E3 = np.array([0.0, 0.0, 1.0])
+
+
+@njit(cache=True, error_model="numpy")
+def hat(w):
+    """Skew-symmetric matrix of a 3-vector, ``hat(w) @ v == cross(w, v)`` (2.26)."""
+    out = np.zeros((3, 3))
+    out[0, 1] = -w[2]
+    out[0, 2] = w[1]
+    out[1, 0] = w[2]
+    out[1, 2] = -w[0]
+    out[2, 0] = -w[1]
+    out[2, 1] = w[0]
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def vee(S):
+    """Inverse of :func:`hat` for a skew-symmetric 3x3 matrix (the vee map of 2.23)."""
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+@njit(cache=True, error_model="numpy")
+def cross(a, b):
+    """Cross product of two 3-vectors (allocation-light, compiled)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+@njit(cache=True, error_model="numpy")
+def euler_to_R(Phi):
+    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11)."""
+    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
+    st, ct = np.sin(Phi[1]), np.cos(Phi[1])
+    sp, cp = np.sin(Phi[2]), np.cos(Phi[2])
+    R = np.empty((3, 3))
+    R[0, 0] = cp * ct
+    R[0, 1] = cp * sf * st - cf * sp
+    R[0, 2] = sf * sp + cf * cp * st
+    R[1, 0] = ct * sp
+    R[1, 1] = cf * cp + sf * sp * st
+    R[1, 2] = cf * sp * st - cp * sf
+    R[2, 0] = -st
+    R[2, 1] = ct * sf
+    R[2, 2] = cf * ct
+    return R
+
+
+@njit(cache=True, error_model="numpy")
+def R_to_euler(R):
+    """ZYX Euler angles ``(phi, theta, psi)`` of a rotation matrix, inverse of (2.11).
+
+    At gimbal lock (theta = +/-90 degrees, section 2.3.1) roll and yaw are not separable;
+    this returns psi = 0 there. Callers that must not pass through it check
+    :func:`gimbal_margin` first.
+    """
+    st = -R[2, 0]
+    st = min(1.0, max(-1.0, st))
+    theta = np.arcsin(st)
+    if abs(st) > 1.0 - 1e-12:
+        phi = np.arctan2(-R[1, 2], R[1, 1]) * (1.0 if st > 0 else -1.0)
+        return np.array([phi, theta, 0.0])
+    phi = np.arctan2(R[2, 1], R[2, 2])
+    psi = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([phi, theta, psi])
+
+
+@njit(cache=True, error_model="numpy")
+def gimbal_margin(theta):
+    """Distance |cos(theta)| from the ZYX gimbal-lock singularity theta = +/-pi/2 (2.3.1)."""
+    return abs(np.cos(theta))
+
+
+@njit(cache=True, error_model="numpy")
+def quat_to_R(q):
+    """Rotation matrix of a unit quaternion ``q = [q0, qv]`` (scalar first), (5.2)."""
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    R = np.empty((3, 3))
+    R[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
+    R[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
+    R[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
+    R[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
+    R[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
+    R[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
+    R[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
+    R[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
+    R[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
+    return R
+
+
+@njit(cache=True, error_model="numpy")
+def quat_mul(p, q):
+    """Hamilton product ``p * q`` of scalar-first quaternions."""
+    return np.array([
+        p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3],
+        p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2],
+        p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1],
+        p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0],
+    ])
+
+
+@njit(cache=True, error_model="numpy")
+def quat_conj(q):
+    """Conjugate (inverse, for a unit quaternion) ``[q0, -qv]``."""
+    return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+@njit(cache=True, error_model="numpy")
+def quat_rate_inertial(q, omega):
+    """Quaternion kinematics with the angular velocity in the inertial frame (5.3)-(5.4).
+
+    ``q' = 0.5 * [0, omega] * q``, i.e. ``q0' = -0.5 qv.omega`` and
+    ``qv' = 0.5 (q0 omega - omega x qv)``.
+    """
+    return 0.5 * quat_mul(np.array([0.0, omega[0], omega[1], omega[2]]), q)
+
+
+@njit(cache=True, error_model="numpy")
+def R_to_quat(R):
+    """Unit quaternion (scalar first, q0 >= 0) of a rotation matrix (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    q = np.empty(4)
+    if tr > 0.0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q[0] = 0.25 * s
+        q[1] = (R[2, 1] - R[1, 2]) / s
+        q[2] = (R[0, 2] - R[2, 0]) / s
+        q[3] = (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q[0] = (R[2, 1] - R[1, 2]) / s
+        q[1] = 0.25 * s
+        q[2] = (R[0, 1] + R[1, 0]) / s
+        q[3] = (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q[0] = (R[0, 2] - R[2, 0]) / s
+        q[1] = (R[0, 1] + R[1, 0]) / s
+        q[2] = 0.25 * s
+        q[3] = (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q[0] = (R[1, 0] - R[0, 1]) / s
+        q[1] = (R[0, 2] + R[2, 0]) / s
+        q[2] = (R[1, 2] + R[2, 1]) / s
+        q[3] = 0.25 * s
+    if q[0] < 0.0:
+        q = -q
+    return q
+
+
+@njit(cache=True, error_model="numpy")
+def psi_thesis(R, Rd):
+    """Attitude error of Fig. 3.13, ``0.5 ||R - Rd||_F^2 = tr(I - Rd^T R)``.
+
+    This is twice the error function ``Psi = 0.5 tr(I - Rd^T R)`` of Lee et al.
+    (see :func:`psi_lee`); DESIGN.md section 6.
+    """
+    return 3.0 - np.trace(Rd.T @ R)
+
+
+@njit(cache=True, error_model="numpy")
+def psi_lee(R, Rd):
+    """Attitude error function of Lee et al., ``0.5 tr(I - Rd^T R)``, in [0, 2]."""
+    return 0.5 * (3.0 - np.trace(Rd.T @ R))
+
+
+@njit(cache=True, error_model="numpy")
+def so3_error(R, Rd):
+    """Attitude error vector ``e_R = 0.5 vee(Rd^T R - R^T Rd)`` (2.23)."""
+    return 0.5 * vee(Rd.T @ R - R.T @ Rd)
+
+
+@njit(cache=True, error_model="numpy")
+def orthonormalize(R):
+    """Nearest rotation to ``R`` by one Newton-Schulz (polar) step; exact for R near SO(3)."""
+    return 1.5 * R - 0.5 * R @ R.T @ R

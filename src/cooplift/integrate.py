@@ -1,0 +1,161 @@
+"""Compiled integrators of the closed loop: fixed-step RK4 and adaptive Dormand-Prince 5(4).
+
+Both store the state on a uniform output grid, stop at the first failure that the right-hand
+side reports (or a non-finite state) and return how far they got, so the caller can report the
+time, the signal and the value instead of returning garbage.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .system import NONFINITE, OK, STEP_LIMIT, evaluate, signal_size
+
+
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, status, sig, dydt):
+    evaluate(t, y, p, dydt, sig, status, False)
+    return dydt
+
+
+def rhs(t, y, p):
+    """Uncompiled-call convenience: the state derivative at (t, y), e.g. for scipy references."""
+    return _rhs(t, y, p, np.zeros(4), np.empty(signal_size(p)), np.empty_like(y))
+
+
+@njit(cache=True, error_model="numpy")
+def _check(y, status):
+    if status[0] == OK:
+        for j in range(y.size):
+            if not np.isfinite(y[j]):
+                status[0] = NONFINITE
+                status[1] = -1
+                status[2] = j
+                break
+    return status[0] == OK
+
+
+@njit(cache=True, error_model="numpy")
+def rk4(y0, t0, dt, n_out, stride, p):
+    """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
+
+    Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
+    row is the state just before the failing step and ``status`` = [code, agent, value, time].
+    """
+    m = y0.size
+    Y = np.empty((n_out, m))
+    T = np.empty(n_out)
+    status = np.zeros(4)
+    sig = np.empty(signal_size(p))
+    k1, k2, k3, k4 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    ys = np.empty(m)
+    y = y0.copy()
+    Y[0] = y
+    T[0] = t0
+    t = t0
+    for k in range(1, n_out):
+        for _ in range(stride):
+            _rhs(t, y, p, status, sig, k1)
+            for j in range(m):
+                ys[j] = y[j] + 0.5 * dt * k1[j]
+            _rhs(t + 0.5 * dt, ys, p, status, sig, k2)
+            for j in range(m):
+                ys[j] = y[j] + 0.5 * dt * k2[j]
+            _rhs(t + 0.5 * dt, ys, p, status, sig, k3)
+            for j in range(m):
+                ys[j] = y[j] + dt * k3[j]
+            _rhs(t + dt, ys, p, status, sig, k4)
+            for j in range(m):
+                ys[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            if not _check(ys, status):
+                status[3] = t
+                return T, Y, k, status
+            y[:] = ys
+            t += dt
+        Y[k] = y
+        T[k] = t0 + k * stride * dt
+    return T, Y, n_out, status
+
+
+# Dormand-Prince 5(4) tableau
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+])
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_E = _B - np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200, 187 / 2100, 1 / 40])
+
+
+@njit(cache=True, error_model="numpy")
+def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
+    """Adaptive Dormand-Prince 5(4) with the usual error norm; steps land on ``t_out``.
+
+    Returns ``(t_out, Y, n_rows, status, n_steps)`` like :func:`rk4`.
+    """
+    m = y0.size
+    n_out = t_out.size
+    Y = np.empty((n_out, m))
+    Y[0] = y0
+    status = np.zeros(4)
+    y = y0.copy()
+    t = t_out[0]
+    h = h0
+    K = np.empty((7, m))
+    sig = np.empty(signal_size(p))
+    steps = 0
+    for k in range(1, n_out):
+        while t < t_out[k]:
+            if steps >= max_steps:
+                status[0] = STEP_LIMIT
+                status[1] = -1
+                status[2] = h
+                status[3] = t
+                return t_out, Y, k, status, steps
+            last = t + h >= t_out[k]
+            hs = t_out[k] - t if last else h
+            _rhs(t, y, p, status, sig, K[0])
+            for s in range(1, 7):
+                ys = y.copy()
+                for j in range(s):
+                    if _A[s, j] != 0.0:
+                        ys += hs * _A[s, j] * K[j]
+                _rhs(t + _C[s] * hs, ys, p, status, sig, K[s])
+            y_new = y.copy()
+            err = np.zeros(m)
+            for s in range(7):
+                y_new += hs * _B[s] * K[s]
+                err += hs * _E[s] * K[s]
+            scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
+            e = np.sqrt(np.mean((err / scale) ** 2))
+            steps += 1
+            if e <= 1.0 and np.isfinite(e):
+                if not _check(y_new, status):
+                    status[3] = t
+                    return t_out, Y, k, status, steps
+                y = y_new
+                t = t_out[k] if last else t + hs
+                fac = 5.0 if e == 0.0 else min(5.0, 0.9 * e ** -0.2)
+                if not last:
+                    h = hs * fac
+            else:
+                h = hs * max(0.2, 0.9 * e ** -0.2) if np.isfinite(e) else 0.2 * hs
+        Y[k] = y
+    return t_out, Y, n_out, status, steps
+
+
+@njit(cache=True, error_model="numpy")
+def signals(T, Y, n_rows, n_sig, p):
+    """Logged signals at the stored states, by the same :func:`evaluate` the dynamics use."""
+    S = np.empty((n_rows, n_sig))
+    dydt = np.empty(Y.shape[1])
+    status = np.zeros(4)
+    for k in range(n_rows):
+        evaluate(T[k], Y[k], p, dydt, S[k], status, True)
+    return S

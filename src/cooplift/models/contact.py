@@ -1,0 +1,62 @@
+"""Contact laws derived from a potential, f = grad P(z) (2.4)-(2.6).
+
+Every built-in law is a member of one family, the power law
+
+    P(z) = b |z|^(p+1) / (p+1),    f = grad P = b |z|^(p-1) z,
+
+which is the linear spring f = k z of (3.17) for p = 1 and the cubic spring f = b |z|^2 z of
+(2.13) for p = 3. Each law provides the potential, its gradient (the force), its Hessian (the
+stiffness, for the contact-force rate f' = Hess P(z) z') and the inverse of the gradient (the
+deformation z^d that produces a given force, (2.13)). The compiled core dispatches on ``kind``;
+a new law adds a kind constant, a branch in each function below and an entry in :data:`LAWS`
+(docs/extending.md). Vector results are written into ``out`` so the hot path never allocates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+POWER = 0
+
+#: Named laws: name -> (kind, exponent p); ``None`` means the scenario gives p.
+LAWS = {"linear": (POWER, 1.0), "cubic": (POWER, 3.0), "power": (POWER, None)}
+
+
+@njit(cache=True, error_model="numpy")
+def _norm(z):
+    return np.sqrt(z[0] * z[0] + z[1] * z[1] + z[2] * z[2])
+
+
+@njit(cache=True, error_model="numpy")
+def potential(kind, b, p, z):
+    """Contact potential P(z) >= 0 with P(0) = 0 (2.4)-(2.6)."""
+    return b * _norm(z) ** (p + 1.0) / (p + 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def force(kind, b, p, z, out):
+    """Contact force on the payload f = grad P(z) (2.4); (3.17) for p = 1, (2.13) for p = 3."""
+    c = b if p == 1.0 else b * _norm(z) ** (p - 1.0)
+    for j in range(3):
+        out[j] = c * z[j]
+
+
+@njit(cache=True, error_model="numpy")
+def stiffness(kind, b, p, z, out):
+    """Hessian of the potential, df/dz = b |z|^(p-1) (I + (p-1) z z^T / |z|^2), into (3, 3)."""
+    n = _norm(z)
+    c = b if p == 1.0 else b * n ** (p - 1.0)
+    w = 0.0 if (p == 1.0 or n == 0.0) else (p - 1.0) / (n * n)
+    for j in range(3):
+        for k in range(3):
+            out[j, k] = c * ((1.0 if j == k else 0.0) + w * z[j] * z[k])
+
+
+@njit(cache=True, error_model="numpy")
+def deformation(kind, b, p, f, out):
+    """The deformation z^d with grad P(z^d) = f, the inverse of :func:`force` (2.13)."""
+    n = _norm(f)
+    c = 0.0 if n == 0.0 else (n / b) ** (1.0 / p) / n
+    for j in range(3):
+        out[j] = c * f[j]

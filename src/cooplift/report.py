@@ -1,0 +1,71 @@
+"""The reproduction report: one self-contained HTML page (figures embedded) and claims.json."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+from pathlib import Path
+
+_CSS = """
+body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;width:100%}td,th{border:1px solid #ccc;padding:4px 8px;
+font-size:14px;text-align:left}th{background:#f3f3f3}.pass{color:#176f2c;font-weight:600}
+.fail{color:#b00020;font-weight:600}.erratum{color:#a15c00;font-weight:600}
+img{max-width:520px;margin:4px;border:1px solid #eee}code{background:#f6f6f6;padding:1px 4px}
+.figs{display:flex;flex-wrap:wrap}
+"""
+
+
+def _claims_rows(name, claims):
+    return [{"experiment": name, **c} for c in claims]
+
+
+def write_report(results, out_dir: Path) -> Path:
+    """Write ``report.html`` and ``claims.json`` for ``[(scenario, summary), ...]``."""
+    out_dir = Path(out_dir)
+    rows = [r for sc, s in results for r in _claims_rows(sc.name, s["claims"])]
+    counts = {k: sum(r["status"] == k for r in rows) for k in ("pass", "fail", "erratum")}
+    _atomic_write(out_dir / "claims.json", json.dumps({"counts": counts, "claims": rows},
+                                                      indent=2))
+    parts = [f"<h1>cooplift: thesis reproduction</h1><p>{len(results)} experiments, "
+             f"{len(rows)} claims: <span class=pass>{counts['pass']} pass</span>, "
+             f"<span class=erratum>{counts['erratum']} erratum</span>, "
+             f"<span class=fail>{counts['fail']} fail</span>.</p>"]
+    for sc, s in results:
+        exp_dir = out_dir / sc.name.removeprefix("thesis/")
+        t = s["timing"]
+        parts.append(f"<h2 id='{html.escape(sc.name)}'>{html.escape(sc.name)}: "
+                     f"{html.escape(sc.title)}</h2><p>{html.escape(sc.description)}</p>")
+        parts.append(f"<p>Status: {html.escape(s['status']['message'])}. "
+                     f"{t['simulated_s']:.1f} s simulated in {t['wall_s']:.3f} s "
+                     f"(compile/load {t['compile_s']:.2f} s, {t['steps']} steps).</p>")
+        parts.append("<table><tr><th>claim</th><th>thesis value</th><th>measured</th>"
+                     "<th>tolerance</th><th>status</th></tr>")
+        for c in s["claims"]:
+            note = f"<br><small>{html.escape(c['erratum'])}</small>" if c.get("erratum") else ""
+            parts.append(f"<tr><td>{html.escape(c['name'])}{note}</td><td>{c['expected']:.6g}"
+                         f"</td><td>{c['measured']:.6g}</td><td>{c['tolerance']:.3g}</td>"
+                         f"<td class={c['status']}>{c['status']}</td></tr>")
+        parts.append("</table><details><summary>parameters</summary><pre>"
+                     + html.escape(json.dumps(sc.model_dump(mode="json", exclude={"claims"}),
+                                              indent=1))
+                     + "</pre></details><div class=figs>")
+        for number in sc.figures:
+            png = exp_dir / f"fig-{number}.png"
+            if png.exists():
+                data = base64.b64encode(png.read_bytes()).decode()
+                parts.append(f"<img alt='Fig. {number}' src='data:image/png;base64,{data}'>")
+        parts.append("</div>")
+    page = ("<!doctype html><html><head><meta charset=utf-8><title>cooplift reproduction"
+            f"</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
+    path = out_dir / "report.html"
+    _atomic_write(path, page)
+    return path
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.part")
+    tmp.write_text(text)
+    os.replace(tmp, path)

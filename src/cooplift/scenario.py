@@ -1,0 +1,433 @@
+"""Scenario schema (pydantic), TOML loading, validation, and assembly into compiled parameters.
+
+A scenario file states every parameter it changes from the defaults; the defaults live here,
+once. Every rejection names the field and the rule (:class:`ScenarioError`), so bad input never
+reaches the compiled core.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal, Optional, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from . import references, system
+from .control.attitude import PD_CORRECTED, PD_PRINTED
+from .models import contact
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Pos = Annotated[float, Field(gt=0)]
+
+
+class ScenarioError(ValueError):
+    """A scenario was rejected; the message names the field and the rule, on one line."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Term(_Model):
+    """One term ``value * s(t)`` of a reference, active for ``start <= t < stop``."""
+
+    value: Vec3
+    law: Literal["const", "ramp", "decay", "sin", "cos", "linear"] = "const"
+    tau: Pos = 1.0          # time constant of ramp/decay (s)
+    omega: float = 0.0      # angular frequency of sin/cos (rad/s)
+    phase: float = 0.0      # phase of sin/cos (rad)
+    start: float = 0.0
+    stop: float = float("inf")
+
+    @model_validator(mode="after")
+    def _window(self):
+        if not self.stop > self.start:
+            raise ValueError("stop must be greater than start")
+        return self
+
+    def row(self) -> list[float]:
+        a, b = (self.tau, 0.0) if self.law in ("ramp", "decay") else (self.omega, self.phase)
+        return [references.LAW_NAMES[self.law], self.start, self.stop, a, b, *self.value]
+
+
+def _terms(v):
+    """A reference is a list of terms; a bare vector is a constant, a bare term a list of one."""
+    if isinstance(v, dict):
+        return [v]
+    if isinstance(v, (list, tuple)) and len(v) == 3 and all(isinstance(c, (int, float)) for c in v):
+        return [{"value": list(v)}]
+    return v
+
+
+Reference = list[Term]
+
+
+def _table(terms: list[Term]) -> np.ndarray:
+    rows = [t.row() for t in terms] or [[0.0] * references.ROW]
+    return np.array(rows, dtype=float)
+
+
+class Simulation(_Model):
+    t_final: Pos = 20.0
+    dt: Pos = 0.002                 # RK4 step (s)
+    output_dt: Pos = 0.01           # logging interval (s)
+    method: Literal["rk4", "dopri5"] = "rk4"
+    rtol: Pos = 1e-8
+    atol: Pos = 1e-10
+    gravity: Pos = 9.81
+    max_speed: Pos = 100.0          # stop the run if any agent is faster (m/s)
+
+    @model_validator(mode="after")
+    def _grid(self):
+        ratio = self.output_dt / self.dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError("output_dt must be a whole multiple of dt")
+        if self.output_dt > self.t_final:
+            raise ValueError("output_dt must not exceed t_final")
+        return self
+
+
+class Payload(_Model):
+    mass: Pos = 1.5
+    radius: Pos = 0.15
+    position: Vec3 = [0.0, 0.0, 0.0]
+    velocity: Vec3 = [0.0, 0.0, 0.0]
+
+
+class Contact(_Model):
+    law: Literal["linear", "cubic", "power"] = "linear"
+    stiffness: Pos = 2.5e4          # b of f = b |z|^(p-1) z; k of (3.17) (N/m)
+    exponent: Optional[Annotated[float, Field(ge=1)]] = None   # p, for law = "power"
+
+    @model_validator(mode="after")
+    def _exponent(self):
+        if self.law == "power" and self.exponent is None:
+            raise ValueError("exponent is required for law = 'power'")
+        if self.law != "power" and self.exponent is not None:
+            raise ValueError(f"exponent is fixed by law = '{self.law}'")
+        return self
+
+    @property
+    def p(self) -> float:
+        return contact.LAWS[self.law][1] or self.exponent
+
+
+class Graph(_Model):
+    """Communication graph of the consensus law: an edge list (agents numbered from 1), an
+    adjacency matrix or a Laplacian (4.21). It must be undirected and connected (4.2.1)."""
+
+    edges: Optional[list[Annotated[list[int], Field(min_length=2, max_length=2)]]] = None
+    directed: bool = False
+    adjacency: Optional[list[list[float]]] = None
+    laplacian: Optional[list[list[float]]] = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        given = [k for k in ("edges", "adjacency", "laplacian") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give exactly one of edges, adjacency or laplacian")
+        return self
+
+
+class Estimation(_Model):
+    gain: Pos = 1.0                 # gamma_i of (4.1), lambda_i of (4.16)
+    sign: Literal["proof", "printed"] = "proof"
+    graph: Optional[Graph] = None
+
+
+class Control(_Model):
+    law: Literal["known", "adaptive", "consensus"] = "known"
+    Gamma: list = [10.0, 10.0, 10.0]  # diagonal (3) or full 3x3 (N s/m)
+    velocity: Annotated[Reference, Field(default_factory=list)]
+    setpoint_shape: Annotated[Reference, Field(default_factory=lambda: [Term(value=[1, 0, 0])])]
+    estimation: Estimation = Estimation()
+
+    _refs = field_validator("velocity", "setpoint_shape", mode="before")(lambda v: _terms(v))
+
+    @field_validator("Gamma")
+    @classmethod
+    def _gamma(cls, v):
+        G = np.array(v, dtype=float)
+        if G.shape == (3,):
+            G = np.diag(G)
+        if G.shape != (3, 3):
+            raise ValueError("must be 3 diagonal entries or a 3x3 matrix")
+        if not np.allclose(G, G.T, atol=1e-12):
+            raise ValueError("must be symmetric (Gamma = Gamma^T > 0, (3.1))")
+        if np.linalg.eigvalsh(G).min() <= 0:
+            raise ValueError("must be positive definite (Gamma = Gamma^T > 0, (3.1))")
+        return G.tolist()
+
+    @model_validator(mode="after")
+    def _graph(self):
+        if self.law == "consensus" and self.estimation.graph is None:
+            raise ValueError("law = 'consensus' needs estimation.graph")
+        return self
+
+
+class Attitude(_Model):
+    loop: Literal["pd", "ideal"] = "pd"
+    form: Literal["corrected", "printed"] = "corrected"
+    length: Pos = 0.1               # L of (2.16), not given by the thesis (m)
+    K: Vec3 = [21.93, 21.93, 18.0]  # Table 3.1
+    Kp: Vec3 = [4.65, 4.65, 3.76]
+    Kd: Vec3 = [0.19, 0.19, 0.15]
+    yaw: float = 0.0                # psi_des (rad)
+
+
+class AgentDefaults(_Model):
+    mass: Pos = 0.75
+    inertia: Annotated[list[Pos], Field(min_length=3, max_length=3)] = [0.0820, 0.0845, 0.1377]
+
+
+class Agent(_Model):
+    mass: Optional[Pos] = None
+    inertia: Optional[Annotated[list[Pos], Field(min_length=3, max_length=3)]] = None
+    attachment: Vec3                              # r_i (m)
+    squeeze: Annotated[Reference, Field(default_factory=list)]
+    mass_estimate: Annotated[float, Field(ge=0)] = 0.0   # M_hat_i(0) (kg)
+    euler: Vec3 = [0.0, 0.0, 0.0]                 # initial (phi, theta, psi) (rad)
+
+    _refs = field_validator("squeeze", mode="before")(lambda v: _terms(v))
+
+    @field_validator("attachment")
+    @classmethod
+    def _nonzero(cls, v):
+        if np.linalg.norm(v) == 0:
+            raise ValueError("must not have zero length (a_i = x_c + r_i, (2.1))")
+        return v
+
+
+class Claim(_Model):
+    """A thesis claim checked on the run: a signal, a reduction, an expected value."""
+
+    name: str
+    signal: str
+    agent: Optional[Union[Annotated[int, Field(ge=1)], Literal["sum"]]] = None  # None: each
+    component: Optional[Annotated[int, Field(ge=0)]] = None
+    norm: bool = False
+    kind: Literal["final", "settle", "monotone", "max"] = "final"
+    expected: float = 0.0
+    tolerance: Annotated[float, Field(ge=0)]
+    after: Annotated[float, Field(ge=0)] = 0.0
+    erratum: Optional[str] = None     # a thesis claim this project shows not to hold: why
+
+
+class Scenario(_Model):
+    name: str = "unnamed"
+    title: str = ""
+    description: str = ""
+    thesis: Optional[str] = None
+    figures: list[str] = []
+    simulation: Simulation = Simulation()
+    payload: Payload = Payload()
+    contact: Contact = Contact()
+    control: Control = Control()
+    attitude: Attitude = Attitude()
+    agent: AgentDefaults = AgentDefaults()
+    agents: Annotated[list[Agent], Field(min_length=1)]
+    claims: list[Claim] = []
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        n = len(self.agents)
+        # (3.3)/(4.4): the squeeze setpoints cancel in x and y at all times.
+        grid = np.linspace(0.0, self.simulation.t_final, 257)
+        total = np.zeros((grid.size, 3))
+        for a in self.agents:
+            tab = _table(a.squeeze)
+            out = np.empty(9)
+            for k, t in enumerate(grid):
+                references.evaluate(tab, t, out)
+                total[k] += out[:3]
+        worst = np.abs(total).max(axis=0)
+        if worst[:2].max() > 1e-9:
+            raise ValueError(
+                "agents.squeeze: x and y components must sum to zero over the agents at all "
+                f"times (3.3), largest sum {worst[:2].max():.3g} N")
+        if worst[2] > 1e-9:
+            raise ValueError("agents.squeeze: z components must sum to zero over the agents "
+                             "(the lift share comes from the force law, (3.2))")
+        if self.control.estimation.graph is not None:
+            from .graph import laplacian  # noqa: PLC0415 (graph imports this module's types)
+            laplacian(self.control.estimation.graph, n)
+        for c in self.claims:
+            if isinstance(c.agent, int) and c.agent > n:
+                raise ValueError(f"claims: agent {c.agent} of claim '{c.name}' is not in 1..{n}")
+        return self
+
+    @property
+    def n(self) -> int:
+        return len(self.agents)
+
+
+# ---------------------------------------------------------------------------------- loading
+
+def _format(err: ValidationError, source: str) -> str:
+    e = err.errors()[0]
+    loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-"))
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        msg = "unknown key"
+    return f"{source}: {loc or 'scenario'}: {msg}"
+
+
+def from_dict(data: dict, source: str = "scenario") -> Scenario:
+    """Validate a scenario document; raises :class:`ScenarioError` naming the field."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(_format(err, source)) from None
+    except ScenarioError:
+        raise
+    except ValueError as err:  # raised by cross-field checks outside pydantic's wrapping
+        raise ScenarioError(f"{source}: {err}") from None
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios, e.g. ``thesis/3.2.2``."""
+    root = resources.files("cooplift") / "scenarios"
+    names = []
+    for path in sorted(Path(str(root)).rglob("*.toml")):
+        names.append(path.relative_to(Path(str(root))).with_suffix("").as_posix())
+    return names
+
+
+def _resolve(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ScenarioError(f"{p}: no such scenario file")
+        return p
+    builtin = Path(str(resources.files("cooplift") / "scenarios")) / f"{name_or_path}.toml"
+    if not builtin.is_file():
+        raise ScenarioError(
+            f"{name_or_path}: no such built-in scenario (see `cooplift list`) or file")
+    return builtin
+
+
+def read_document(name_or_path: str | Path) -> tuple[dict, str]:
+    """The raw TOML document of a scenario and the name to report errors under."""
+    path = _resolve(name_or_path)
+    try:
+        return tomllib.loads(path.read_text()), str(name_or_path)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{name_or_path}: malformed TOML: {err}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{name_or_path}: not a UTF-8 text file") from None
+
+
+def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Scenario:
+    """A built-in scenario by name (``"thesis/3.2.2"``) or a TOML file, validated.
+
+    ``overrides`` maps paths such as ``"attitude.form"`` or ``"agents[*].mass"`` to values.
+    """
+    data, source = read_document(name_or_path)
+    return from_dict(apply_overrides(data, overrides or {}), source)
+
+
+def variant(sc: Scenario, overrides: dict) -> Scenario:
+    """A copy of ``sc`` with parameters changed by path (see :func:`apply_overrides`)."""
+    data = sc.model_dump(exclude_unset=True)
+    return from_dict(apply_overrides(data, overrides), sc.name)
+
+
+_STEP = re.compile(r"([A-Za-z_][A-Za-z_0-9]*)(?:\[(\*|\d+)\])?$")
+
+
+def apply_overrides(data: dict, overrides: dict) -> dict:
+    """Set values in a scenario document by path: ``a.b``, ``agents[0].mass``, ``agents[*].x``."""
+    data = copy.deepcopy(data)
+    for path, value in overrides.items():
+        targets = [data]
+        steps = path.split(".")
+        for depth, step in enumerate(steps):
+            m = _STEP.match(step)
+            if not m:
+                raise ScenarioError(f"override {path}: malformed path step '{step}'")
+            key, index = m.groups()
+            last = depth == len(steps) - 1
+            nxt = []
+            for t in targets:
+                if index is None:
+                    if last:
+                        t[key] = copy.deepcopy(value)
+                    else:
+                        nxt.append(t.setdefault(key, {}))
+                    continue
+                seq = t.get(key)
+                if not isinstance(seq, list):
+                    raise ScenarioError(f"override {path}: '{key}' is not a list")
+                idx = range(len(seq)) if index == "*" else [int(index)]
+                for j in idx:
+                    if j >= len(seq):
+                        raise ScenarioError(f"override {path}: index {j} out of range")
+                    if last:
+                        seq[j] = copy.deepcopy(value)
+                    else:
+                        nxt.append(seq[j])
+            targets = nxt
+    return data
+
+
+# ---------------------------------------------------------------------------------- assembly
+
+def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
+    """Compiled parameters and initial state of a validated scenario."""
+    from .graph import laplacian  # noqa: PLC0415
+
+    n = sc.n
+    att = {"ideal": system.ATT_IDEAL, "pd": system.ATT_PD}[sc.attitude.loop]
+    na = system.agent_states(att)
+    masses = np.array([a.mass or sc.agent.mass for a in sc.agents])
+    inertia = np.array([a.inertia or sc.agent.inertia for a in sc.agents], dtype=float)
+    law = system.LAW_KNOWN if sc.control.law == "known" else system.LAW_ADAPTIVE
+    L = np.zeros((n, n))
+    if sc.control.law == "consensus":
+        L = laplacian(sc.control.estimation.graph, n)
+    kmax = max([1] + [len(a.squeeze) for a in sc.agents])
+    squeeze = np.zeros((n, kmax, references.ROW))
+    squeeze[:, :, 2] = np.inf   # padding rows: zero value, always active
+    for i, a in enumerate(sc.agents):
+        if a.squeeze:
+            squeeze[i, :len(a.squeeze)] = _table(a.squeeze)
+    att_c = sc.attitude
+    tile = lambda v: np.tile(np.asarray(v, dtype=float), (n, 1))  # noqa: E731
+    p = system.Params(
+        n=n, na=na, attitude=att,
+        pd_form=PD_CORRECTED if att_c.form == "corrected" else PD_PRINTED,
+        law=law, g=sc.simulation.gravity, M_c=sc.payload.mass,
+        m=masses, J=inertia, Gamma=np.tile(np.array(sc.control.Gamma), (n, 1, 1)),
+        r=np.array([a.attachment for a in sc.agents], dtype=float),
+        contact_kind=contact.LAWS[sc.contact.law][0],
+        contact_b=np.full(n, sc.contact.stiffness), contact_p=np.full(n, float(sc.contact.p)),
+        est_gain=np.full(n, sc.control.estimation.gain),
+        est_sign=-1.0 if sc.control.estimation.sign == "proof" else 1.0,
+        laplacian=L, v_d=_table(sc.control.velocity), squeeze=squeeze,
+        shape=_table(sc.control.setpoint_shape), psi_des=np.full(n, att_c.yaw),
+        K=tile(att_c.K), Kp=tile(att_c.Kp), Kd=tile(att_c.Kd), pd_length=att_c.length,
+        max_speed=sc.simulation.max_speed,
+    )
+    y0 = np.zeros(system.state_size(p))
+    x_c = np.array(sc.payload.position, dtype=float)
+    for i, a in enumerate(sc.agents):
+        b = i * na
+        y0[b + system.X:b + system.X + 3] = x_c + p.r[i]   # undeformed start, x_i(0) = a_i(0)
+        y0[b + system.V:b + system.V + 3] = sc.payload.velocity
+        y0[b + system.MHAT] = a.mass_estimate
+        if att == system.ATT_PD:
+            y0[b + system.ATT:b + system.ATT + 3] = a.euler
+    pay = n * na
+    y0[pay:pay + 3] = x_c
+    y0[pay + 3:pay + 6] = sc.payload.velocity
+    return p, y0

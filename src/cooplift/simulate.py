@@ -1,0 +1,120 @@
+"""Run a scenario: assemble, integrate in compiled chunks (for progress), log, report."""
+
+from __future__ import annotations
+
+import platform
+import time
+from typing import Callable, Optional
+
+import numba
+import numpy as np
+
+from . import __version__, integrate, system
+from .scenario import Scenario, build
+from .trajectory import Trajectory, split_signals
+
+_FAILURES = {
+    system.NONFINITE: ("state", "a state became non-finite (NaN or inf)"),
+    system.BOUND: ("v", "an agent's speed exceeded simulation.max_speed"),
+    system.FZ_NONPOSITIVE: ("F_cmd", "the commanded vertical force F_z is not positive, so "
+                            "(3.6)-(3.8) have no upright solution"),
+    system.GIMBAL_LOCK: ("euler", "pitch reached gimbal lock (|cos theta| < 1e-3, section 2.3.1)"),
+    system.STEP_LIMIT: ("dt", "the adaptive integrator exceeded its step budget (stiff or "
+                        "diverging run)"),
+}
+
+N_CHUNKS = 50
+
+
+class SimulationFailed(RuntimeError):
+    """Raised by :func:`simulate` with ``strict=True``; carries the partial trajectory."""
+
+    def __init__(self, traj: Trajectory):
+        self.trajectory = traj
+        super().__init__(traj.meta["status"]["message"])
+
+
+def status_report(status: np.ndarray, n_agents: int) -> dict:
+    """A failure as a dict: code, time, agent (from 1), signal, value, message."""
+    code = int(status[0])
+    if code == system.OK:
+        return {"ok": True, "code": 0, "message": "completed"}
+    signal, what = _FAILURES[code]
+    agent = int(status[1]) + 1 if status[1] >= 0 else None
+    t, value = float(status[3]), float(status[2])
+    who = f"agent {agent}: " if agent else ""
+    return {"ok": False, "code": code, "time": t, "agent": agent, "signal": signal,
+            "value": value,
+            "message": f"run stopped at t = {t:.4f} s: {who}{what} ({signal} = {value:.6g})"}
+
+
+def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
+             strict: bool = False) -> Trajectory:
+    """Simulate a scenario and return its :class:`Trajectory`.
+
+    A run that fails (non-finite state, non-positive commanded thrust, gimbal lock, speed
+    bound) returns the trajectory up to the failure with ``traj.ok`` False and the reason in
+    ``traj.meta["status"]``; with ``strict=True`` it raises :class:`SimulationFailed` instead.
+    ``progress`` is called with the fraction done after each chunk.
+    """
+    p, y0 = build(sc)
+    sim = sc.simulation
+    n_out = int(round(sim.t_final / sim.output_dt)) + 1
+    t0 = time.perf_counter()
+    _warm(p, y0, sim.method)                    # compile, or load from the on-disk cache
+    compile_s = time.perf_counter() - t0
+
+    t_start = time.perf_counter()
+    T, Y, status, steps = _integrate(p, y0, sim, n_out, progress)
+    wall = time.perf_counter() - t_start
+    S = integrate.signals(T, Y, T.size, system.signal_size(p), p)
+    report = status_report(status, p.n)
+    traj = Trajectory(
+        t=T, states=Y, signals=split_signals(S, p.n),
+        meta={"scenario": sc.model_dump(mode="json"),
+              "status": report,
+              "timing": {"wall_s": wall, "compile_s": compile_s, "steps": int(steps),
+                         "simulated_s": float(T[-1]), "realtime_factor": float(T[-1]) / wall
+                         if wall > 0 else None},
+              "versions": {"cooplift": __version__, "numpy": np.__version__,
+                           "numba": numba.__version__, "python": platform.python_version()},
+              "integrator": {"method": sim.method, "dt": sim.dt, "rtol": sim.rtol,
+                             "atol": sim.atol}})
+    if strict and not report["ok"]:
+        raise SimulationFailed(traj)
+    return traj
+
+
+def _warm(p, y0, method):
+    if method == "rk4":
+        integrate.rk4(y0, 0.0, 1e-6, 2, 1, p)
+    else:
+        integrate.dopri5(y0, np.array([0.0, 1e-6]), 1e-6, 1e-9, 1e-7, 10, p)
+    integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)
+
+
+def _integrate(p, y0, sim, n_out, progress):
+    """Integrate in chunks of output rows so progress can be shown and Ctrl-C is prompt."""
+    stride = int(round(sim.output_dt / sim.dt))
+    edges = np.unique(np.linspace(0, n_out - 1, min(N_CHUNKS, n_out - 1) + 1).astype(int))
+    T = np.empty(n_out)
+    Y = np.empty((n_out, y0.size))
+    T[0], Y[0] = 0.0, y0
+    steps = 0
+    status = np.zeros(4)
+    for a, b in zip(edges[:-1], edges[1:]):
+        t_a = a * sim.output_dt
+        if sim.method == "rk4":
+            Tc, Yc, rows, status = integrate.rk4(Y[a], t_a, sim.dt, b - a + 1, stride, p)
+            steps += (rows - 1) * stride
+        else:
+            t_out = np.arange(a, b + 1) * sim.output_dt
+            Tc, Yc, rows, status, k = integrate.dopri5(Y[a], t_out, sim.rtol, sim.atol, sim.dt,
+                                                       10_000_000, p)
+            steps += k
+        T[a:a + rows], Y[a:a + rows] = Tc[:rows], Yc[:rows]
+        if progress is not None:
+            progress((a + rows - 1) / (n_out - 1))
+        if status[0] != system.OK:
+            return T[:a + rows], Y[:a + rows], status, steps
+    return T, Y, status, steps

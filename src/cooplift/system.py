@@ -1,0 +1,324 @@
+"""The closed loop: where models, force laws and attitude loops meet (DESIGN.md section 3).
+
+One compiled function, :func:`evaluate`, computes the state derivative and the signals of the
+whole team at one instant. The signal buffer doubles as the workspace of the right-hand side
+(the contact forces, setpoints and commands it needs anyway), so the hot path never allocates;
+quantities needed only for logging (Lyapunov values, attitude error) are computed when ``log``
+is set. The logger calls the same function at the output times, so the logged signals are
+exactly those the dynamics used. Model and law are chosen by integer fields of
+:class:`Params`: one compiled specialization serves every scenario (DESIGN.md section 4).
+
+State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
+
+    [0:3] x_i   end-effector position (m)          [3:6] x_i' velocity (m/s)
+    [6]   M_hat_i payload-mass estimate (kg; constant when the mass is known)
+    [7:]  attitude states: none (ideal actuation), or Phi_i, Phi_i' (Euler PD; rad, rad/s)
+
+then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)].
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from . import references
+from .control.allocation import attitude_rates, force_to_attitude
+from .control.attitude import pd_torque
+from .control.force import commanded_force, mass_estimate_rate
+from .geometry import euler_to_R, gimbal_margin, psi_thesis
+from .models import contact
+from .models.payload import deformation, point_mass_acceleration
+from .models.quadrotor import applied_force, euler_attitude_acceleration, translational_acceleration
+
+# Attitude loops and the number of attitude states each adds to an agent
+ATT_IDEAL, ATT_PD = 0, 1
+ATTITUDE_STATES = (0, 6)
+# Force laws
+LAW_KNOWN, LAW_ADAPTIVE = 0, 1
+
+# Agent state offsets
+X, V, MHAT, ATT = 0, 3, 6, 7
+PAYLOAD_STATES = 6
+
+# Status codes written by evaluate() and reported by the integrator
+OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT = 0, 1, 2, 3, 4, 5
+
+
+class Signal(NamedTuple):
+    name: str
+    unit: str
+    size: int
+    description: str
+
+
+#: Per-agent signals, in buffer order. The one registry of names, units and sizes: plots,
+#: exports and the report read it; offsets below are derived from it.
+AGENT_SIGNALS = (
+    Signal("x", "m", 3, "end-effector position x_i"),
+    Signal("v", "m/s", 3, "end-effector velocity x_i'"),
+    Signal("z", "m", 3, "contact deformation z_i = x_i - a_i (2.3)"),
+    Signal("f", "N", 3, "contact force on the payload f_i (2.4)"),
+    Signal("f_d", "N", 3, "force setpoint f_i^d (estimated f_hat_i^d with unknown mass)"),
+    Signal("f_d_rate", "N/s", 3, "time derivative of the force setpoint"),
+    Signal("F_cmd", "N", 3, "commanded force F_i (3.1)/(4.2)"),
+    Signal("F_cmd_rate", "N/s", 3, "time derivative of the commanded force"),
+    Signal("F", "N", 3, "applied rotor force T_i R_i e3 (2.9)"),
+    Signal("thrust", "N", 1, "thrust T_i"),
+    Signal("acc", "m/s^2", 3, "end-effector acceleration x_i''"),
+    Signal("euler", "rad", 3, "roll, pitch, yaw (phi, theta, psi)"),
+    Signal("euler_des", "rad", 3, "desired roll, pitch, yaw (3.6)-(3.7)"),
+    Signal("euler_des_rate", "rad/s", 3, "time derivative of the desired angles"),
+    Signal("euler_error", "rad", 3, "attitude tracking error Phi_des - Phi (2.17)"),
+    Signal("torque", "N m", 3, "attitude torques (tau_phi, tau_theta, tau_psi) (2.16)"),
+    Signal("M_hat", "kg", 1, "payload-mass estimate M_hat_i"),
+    Signal("M_hat_rate", "kg/s", 1, "rate of the mass estimate (4.1)/(4.16)"),
+    Signal("xi", "m/s", 3, "velocity error xi_i = x_i' - v^d (3.9)"),
+    Signal("psi_att", "1", 1, "attitude error 0.5 ||R_i - R_i^d||^2 (Fig. 3.13)"),
+    Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
+)
+#: Team-wide signals.
+TEAM_SIGNALS = (
+    Signal("v_d", "m/s", 9, "reference velocity v^d and its two time derivatives (rows of 3)"),
+    Signal("shape", "1", 9, "setpoint shape s(t) and its derivatives (first column)"),
+    Signal("x_c", "m", 3, "payload position"),
+    Signal("v_c", "m/s", 3, "payload velocity"),
+    Signal("acc_c", "m/s^2", 3, "payload acceleration"),
+    Signal("f_sum", "N", 3, "sum of the contact forces"),
+    Signal("V", "J", 1, "Lyapunov function V of (3.13) / V_1 of (4.7), (4.27)"),
+    Signal("V2", "J", 1, "estimate Lyapunov term V_2 of (4.12) / (4.34)"),
+)
+
+
+def _offsets(signals):
+    out, k = {}, 0
+    for s in signals:
+        out[s.name] = k
+        k += s.size
+    return out, k
+
+
+AGENT_OFFSET, NS_AGENT = _offsets(AGENT_SIGNALS)
+TEAM_OFFSET, NS_TEAM = _offsets(TEAM_SIGNALS)
+# Compile-time constants for the compiled code (numba freezes module-level ints).
+S_X, S_V, S_Z, S_F, S_FD, S_FD1, S_FC, S_FC1, S_FA, S_T, S_ACC = (
+    AGENT_OFFSET[k] for k in ("x", "v", "z", "f", "f_d", "f_d_rate", "F_cmd", "F_cmd_rate", "F",
+                              "thrust", "acc"))
+S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_PSI, S_SQ = (
+    AGENT_OFFSET[k] for k in ("euler", "euler_des", "euler_des_rate", "euler_error", "torque",
+                              "M_hat", "M_hat_rate", "xi", "psi_att", "squeeze"))
+G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
+    TEAM_OFFSET[k] for k in ("v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
+
+
+class Params(NamedTuple):
+    """Every number the compiled closed loop needs (SI units), built by ``scenario.build``."""
+
+    n: int                    # number of agents N
+    na: int                   # states per agent
+    attitude: int             # ATT_IDEAL | ATT_PD
+    pd_form: int              # PD_CORRECTED | PD_PRINTED
+    law: int                  # LAW_KNOWN | LAW_ADAPTIVE
+    g: float                  # gravity (m/s^2)
+    M_c: float                # payload mass (kg)
+    m: np.ndarray             # (N,) agent masses (kg)
+    J: np.ndarray             # (N, 3) principal inertias Ix, Iy, Iz (kg m^2)
+    Gamma: np.ndarray         # (N, 3, 3) velocity gains of (3.1) (N s/m)
+    r: np.ndarray             # (N, 3) attachment vectors r_i (m)
+    contact_kind: int         # contact-law kind (models/contact.py)
+    contact_b: np.ndarray     # (N,) law coefficient b (k for a linear spring)
+    contact_p: np.ndarray     # (N,) law exponent p
+    est_gain: np.ndarray      # (N,) gamma_i of (4.1) or lambda_i of (4.16)
+    est_sign: float           # -1: the sign the proof needs; +1: as printed in (4.1)
+    laplacian: np.ndarray     # (N, N) consensus Laplacian (4.21); zeros without consensus
+    v_d: np.ndarray           # reference terms of v^d(t) (references.py)
+    squeeze: np.ndarray       # (N, K, ROW) reference terms of the squeeze setpoints
+    shape: np.ndarray         # reference terms of the setpoint shape s(t) (x component)
+    psi_des: np.ndarray       # (N,) desired yaw (rad)
+    K: np.ndarray             # (N, 3) PD gains K_1..3 of (2.16)
+    Kp: np.ndarray            # (N, 3) PD gains Kp_1..3
+    Kd: np.ndarray            # (N, 3) PD gains Kd_1..3
+    pd_length: float          # PD law length L (m)
+    max_speed: float          # any speed above this stops the run (m/s)
+
+
+def agent_states(attitude: int) -> int:
+    """Number of states of one agent for an attitude loop."""
+    return ATT + ATTITUDE_STATES[attitude]
+
+
+@njit(cache=True, error_model="numpy")
+def state_size(p):
+    """Length of the state vector."""
+    return p.n * p.na + PAYLOAD_STATES
+
+
+@njit(cache=True, error_model="numpy")
+def signal_size(p):
+    """Length of one row of the signal buffer."""
+    return p.n * NS_AGENT + NS_TEAM
+
+
+@njit(cache=True, error_model="numpy")
+def _fail(status, code, agent, value):
+    if status[0] == OK:
+        status[0] = code
+        status[1] = agent
+        status[2] = value
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate(t, y, p, dydt, sig, status, log):
+    """State derivative ``dydt`` and signal row ``sig`` of the closed loop at time ``t``.
+
+    Sets ``status = [code, agent, value]`` on the first failure (non-positive commanded vertical
+    force, gimbal lock, excessive speed) so the integrator can stop and report.
+    """
+    n, na, g = p.n, p.na, p.g
+    pay = n * na
+    x_c = y[pay:pay + 3]
+    v_c = y[pay + 3:pay + 6]
+    tb = n * NS_AGENT
+    vd = sig[tb + G_VD:tb + G_VD + 9]  # rows of 3: v^d, v^d', v^d''
+    references.evaluate(p.v_d, t, vd)
+    sh = sig[tb + G_SH:tb + G_SH + 9]
+    references.evaluate(p.shape, t, sh)
+    s, s1 = sh[0], sh[3]
+    share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
+    f_sum = sig[tb + G_FS:tb + G_FS + 3]
+    for j in range(3):
+        f_sum[j] = 0.0
+
+    # Contact forces (2.3)-(2.4) first: every agent's law and the payload need all of them.
+    for i in range(n):
+        b, o = i * na, i * NS_AGENT
+        z = sig[o + S_Z:o + S_Z + 3]
+        f = sig[o + S_F:o + S_F + 3]
+        deformation(y[b + X:b + X + 3], x_c, p.r[i], z)
+        contact.force(p.contact_kind, p.contact_b[i], p.contact_p[i], z, f)
+        for j in range(3):
+            f_sum[j] += f[j]
+
+    for i in range(n):
+        b, o = i * na, i * NS_AGENT
+        v = y[b + V:b + V + 3]
+        f = sig[o + S_F:o + S_F + 3]
+        # Payload-mass estimate (4.1)/(4.16) and the lift it asks for, (3.2) or (4.3).
+        dM = 0.0
+        if p.law == LAW_ADAPTIVE:
+            consensus = 0.0
+            for j in range(n):
+                consensus += p.laplacian[i, j] * y[j * na + MHAT]
+            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, v[2] - vd[2], consensus)
+            lift, lift1 = y[b + MHAT] * g, dM * g
+        else:
+            lift, lift1 = share * g, 0.0
+        sq = sig[o + S_SQ:o + S_SQ + 9]
+        references.evaluate(p.squeeze[i], t, sq)
+        f_d = sig[o + S_FD:o + S_FD + 3]
+        f_d1 = sig[o + S_FD1:o + S_FD1 + 3]
+        for j in range(3):
+            f_d[j] = sq[j]
+            f_d1[j] = sq[3 + j]
+        f_d[2] += s * lift
+        f_d1[2] += s1 * lift + s * lift1
+
+        F = sig[o + S_FC:o + S_FC + 3]
+        commanded_force(p.Gamma[i], v, vd[0:3], f_d, p.m[i], g, F)
+        T, phi_d, theta_d, ok = force_to_attitude(F, p.psi_des[i])
+        Phi_des = sig[o + S_EULD:o + S_EULD + 3]
+        Phi_des[0], Phi_des[1], Phi_des[2] = phi_d, theta_d, p.psi_des[i]
+        F_app = sig[o + S_FA:o + S_FA + 3]
+        a = sig[o + S_ACC:o + S_ACC + 3]
+        tau = sig[o + S_TAU:o + S_TAU + 3]
+        Phi = sig[o + S_EUL:o + S_EUL + 3]
+        if p.attitude == ATT_IDEAL:
+            for j in range(3):
+                F_app[j] = F[j]
+                Phi[j] = Phi_des[j]
+                tau[j] = 0.0
+            translational_acceleration(F_app, f, p.m[i], g, a)
+        else:
+            if not ok:
+                _fail(status, FZ_NONPOSITIVE, i, F[2])
+            Phi_dot = y[b + ATT + 3:b + ATT + 6]
+            for j in range(3):
+                Phi[j] = y[b + ATT + j]
+                dydt[b + ATT + j] = Phi_dot[j]
+            applied_force(T, Phi, F_app)
+            translational_acceleration(F_app, f, p.m[i], g, a)
+            # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
+            # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
+            F1 = sig[o + S_FC1:o + S_FC1 + 3]
+            commanded_force(p.Gamma[i], a, vd[3:6], f_d1, 0.0, g, F1)
+            phi_d1, theta_d1 = attitude_rates(F, F1, p.psi_des[i])
+            Phi_des_dot = sig[o + S_EULD1:o + S_EULD1 + 3]
+            Phi_des_dot[0], Phi_des_dot[1], Phi_des_dot[2] = phi_d1, theta_d1, 0.0
+            pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, p.J[i],
+                      p.K[i], p.Kp[i], p.Kd[i], p.pd_length, tau)
+            euler_attitude_acceleration(Phi_dot, tau, p.J[i], dydt[b + ATT + 3:b + ATT + 6])
+            if gimbal_margin(Phi[1]) < 1e-3:
+                _fail(status, GIMBAL_LOCK, i, Phi[1])
+        for j in range(3):
+            dydt[b + X + j] = v[j]
+            dydt[b + V + j] = a[j]
+        dydt[b + MHAT] = dM
+        speed = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        if not speed <= p.max_speed:
+            _fail(status, BOUND if speed > p.max_speed else NONFINITE, i, speed)
+        if log:
+            sig[o + S_X:o + S_X + 3] = y[b + X:b + X + 3]
+            sig[o + S_V:o + S_V + 3] = v
+            sig[o + S_T] = np.sqrt(F_app[0] ** 2 + F_app[1] ** 2 + F_app[2] ** 2)
+            sig[o + S_MH] = y[b + MHAT]
+            sig[o + S_MH1] = dM
+            for j in range(3):
+                sig[o + S_XI + j] = v[j] - vd[j]
+                sig[o + S_EULE + j] = Phi_des[j] - Phi[j]
+            sig[o + S_PSI] = psi_thesis(euler_to_R(Phi), euler_to_R(Phi_des))
+
+    a_c = sig[tb + G_AC:tb + G_AC + 3]
+    point_mass_acceleration(f_sum, p.M_c, g, a_c)
+    for j in range(3):
+        dydt[pay + j] = v_c[j]
+        dydt[pay + 3 + j] = a_c[j]
+    if log:
+        sig[tb + G_XC:tb + G_XC + 3] = x_c
+        sig[tb + G_VC:tb + G_VC + 3] = v_c
+        sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+
+
+@njit(cache=True, error_model="numpy")
+def lyapunov(y, p, sig, s):
+    """Lyapunov functions along the run: V of (3.13) (= V_1 of (4.7), (4.27)) and V_2.
+
+    V is taken about the true setpoint f_i^d = squeeze_i + s(t) M_c g / N e3; V_2 is (4.12)
+    with Lambda_i = g / gamma_i, and (4.34) for the consensus law, about M_c / N.
+    """
+    n, na, g = p.n, p.na, p.g
+    pay = n * na
+    share = p.M_c / n
+    vd = sig[n * NS_AGENT + G_VD:n * NS_AGENT + G_VD + 3]
+    f_true = np.empty(3)
+    z_d = np.empty(3)
+    V1 = 0.0
+    for i in range(n):
+        o = i * NS_AGENT
+        z = sig[o + S_Z:o + S_Z + 3]
+        f_true[:] = sig[o + S_SQ:o + S_SQ + 3]
+        f_true[2] += s * share * g
+        kind, b, q = p.contact_kind, p.contact_b[i], p.contact_p[i]
+        contact.deformation(kind, b, q, f_true, z_d)
+        V1 += contact.potential(kind, b, q, z) - contact.potential(kind, b, q, z_d)
+        V1 -= f_true @ (z - z_d)
+        xi = y[i * na + V:i * na + V + 3] - vd
+        V1 += 0.5 * p.m[i] * (xi @ xi)
+    xi_c = y[pay + 3:pay + 6] - vd
+    V1 += 0.5 * p.M_c * (xi_c @ xi_c)
+    V2 = 0.0
+    if p.law == LAW_ADAPTIVE:
+        for i in range(n):
+            V2 += 0.5 * g * (y[i * na + MHAT] - share) ** 2 / p.est_gain[i]
+    return V1, V2

@@ -1,0 +1,125 @@
+"""Trajectory: time, states and every logged signal of a run, with save/load and export."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import system
+
+
+@dataclass
+class Trajectory:
+    """A run's output. ``traj["thrust"]`` is a signal by name: shape (K, N) or (K, N, 3) for
+    per-agent signals, (K,) or (K, 3) for team signals; ``traj.t`` is the time (K,) in s."""
+
+    t: np.ndarray
+    states: np.ndarray
+    signals: dict[str, np.ndarray]
+    meta: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal '{name}'; signals: {', '.join(self.signals)}") from None
+
+    @property
+    def n_agents(self) -> int:
+        return self.signals["x"].shape[1]
+
+    @property
+    def ok(self) -> bool:
+        return self.meta.get("status", {}).get("ok", True)
+
+    def summary(self) -> dict:
+        """Final values, claims checked, status and timing (the content of summary.json)."""
+        from .analysis import check_claims  # noqa: PLC0415 (analysis reads trajectories)
+
+        final = {k: np.asarray(v[-1]).tolist() for k, v in self.signals.items()}
+        return {
+            "scenario": self.meta.get("scenario", {}).get("name", "unnamed"),
+            "status": self.meta.get("status", {}),
+            "final": final,
+            "claims": check_claims(self),
+            "timing": self.meta.get("timing", {}),
+        }
+
+    # ------------------------------------------------------------------------- persistence
+    def save(self, path: str | Path) -> Path:
+        """Write ``.npz`` (t, states, one array per signal) with the metadata as JSON inside,
+        under a temporary name renamed when complete."""
+        path = Path(path)
+        tmp = path.with_name(path.name + ".part")
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, t=self.t, states=self.states,
+                                meta=np.array(json.dumps(self.meta, default=_jsonable)),
+                                **self.signals)
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Trajectory":
+        with np.load(path) as data:
+            meta = json.loads(str(data["meta"]))
+            signals = {k: data[k] for k in data.files if k not in ("t", "states", "meta")}
+            return cls(t=data["t"], states=data["states"], signals=signals, meta=meta)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """One row per output time, one column per scalar component (``f[2].y``)."""
+        path = Path(path)
+        cols, names = [self.t], ["t"]
+        for name, arr in self.signals.items():
+            a = arr.reshape(arr.shape[0], -1)
+            for j in range(a.shape[1]):
+                cols.append(a[:, j])
+                names.append(f"{name}[{_label(arr.shape[1:], j)}]" if a.shape[1] > 1 else name)
+        tmp = path.with_name(path.name + ".part")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(names)
+            w.writerows(np.column_stack(cols).tolist())
+        os.replace(tmp, path)
+        return path
+
+
+def _label(shape, j):
+    return ",".join(str(k) for k in np.unravel_index(j, shape))
+
+
+def _jsonable(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o))
+
+
+def split_signals(S: np.ndarray, n: int) -> dict[str, np.ndarray]:
+    """Named signal arrays from the compiled signal buffer rows (K, n*NS_AGENT + NS_TEAM)."""
+    K = S.shape[0]
+    agents = S[:, :n * system.NS_AGENT].reshape(K, n, system.NS_AGENT)
+    team = S[:, n * system.NS_AGENT:]
+    out = {}
+    for sig in system.AGENT_SIGNALS:
+        o = system.AGENT_OFFSET[sig.name]
+        a = agents[:, :, o:o + sig.size]
+        out[sig.name] = a[:, :, 0] if sig.size == 1 else (a.reshape(K, n, 3, 3) if sig.size == 9 else a)
+    for sig in system.TEAM_SIGNALS:
+        o = system.TEAM_OFFSET[sig.name]
+        a = team[:, o:o + sig.size]
+        out[sig.name] = a[:, 0] if sig.size == 1 else (a.reshape(K, 3, 3) if sig.size == 9 else a)
+    return {k: np.ascontiguousarray(v) for k, v in out.items()}
+
+
+def signal_info(name: str) -> system.Signal:
+    """The registry entry (unit, size, description) of a signal."""
+    for sig in system.AGENT_SIGNALS + system.TEAM_SIGNALS:
+        if sig.name == name:
+            return sig
+    raise KeyError(name)

@@ -1,0 +1,93 @@
+"""The command line: outputs of a run, and one-line errors (exit 2, no files) for bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+GOOD = """
+name = "mini"
+[simulation]
+t_final = 0.5
+[[agents]]
+attachment = [0.0, -0.15, 0.0]
+squeeze = [0.0, 2.0, 0.0]
+[[agents]]
+attachment = [0.0, 0.15, 0.0]
+squeeze = [0.0, -2.0, 0.0]
+"""
+
+
+def cooplift(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "cooplift", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def test_run_writes_trajectory_summary_and_figures(tmp_path):
+    out = tmp_path / "out"
+    r = cooplift("run", "thesis/3.2.2", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["scenario"] == "thesis/3.2.2"
+    assert {"final", "claims", "timing"} <= set(s)
+    assert {"wall_s", "compile_s", "steps"} <= set(s["timing"]) and s["timing"]["steps"] == 10000
+    assert all(c["passed"] for c in s["claims"]) and len(s["claims"]) >= 10
+    assert set(s["claims"][0]) >= {"name", "expected", "measured", "tolerance", "passed"}
+    assert s["final"]["thrust"][0] == pytest.approx(14.85, abs=0.01)
+    assert sorted(p.name for p in out.glob("fig-*.png")) == [f"fig-3.{k}.png" for k in range(1, 7)]
+    assert (out / "trajectory.npz").stat().st_size > 0
+
+
+BAD = [
+    ("unknown key", GOOD.replace("t_final = 0.5", "t_final = 0.5\ntfinal = 3"),
+     "simulation.tfinal: unknown key"),
+    ("negative mass", GOOD.replace("[simulation]", "[payload]\nmass = -1.5\n[simulation]"),
+     "payload.mass: Input should be greater than 0"),
+    ("negative spring", GOOD.replace("[simulation]", "[contact]\nstiffness = -5\n[simulation]"),
+     "contact.stiffness: Input should be greater than 0"),
+    ("non-symmetric Gamma", GOOD.replace("[simulation]",
+     "[control]\nGamma = [[10, 1, 0], [0, 10, 0], [0, 0, 10]]\n[simulation]"),
+     "control.Gamma: must be symmetric"),
+    ("indefinite Gamma", GOOD.replace("[simulation]", "[control]\nGamma = [10, -1, 10]\n[simulation]"),
+     "control.Gamma: must be positive definite"),
+    ("squeeze does not sum to zero", GOOD.replace("[0.0, -2.0, 0.0]", "[0.0, -1.0, 0.0]"),
+     "agents.squeeze: x and y components must sum to zero"),
+    ("zero attachment", GOOD.replace("[0.0, 0.15, 0.0]", "[0.0, 0.0, 0.0]"),
+     "agents.1.attachment: must not have zero length"),
+    ("malformed TOML", GOOD.replace("t_final = 0.5", "t_final = = 0.5"), "malformed TOML"),
+]
+
+
+@pytest.mark.parametrize("what,text,message", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_gets_one_line_naming_the_field(tmp_path, what, text, message):
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    r = cooplift("run", str(f), "--out", str(out))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_good_file_runs(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(GOOD)
+    r = cooplift("run", str(f), "--out", str(tmp_path / "o"))
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["scenario"] == "mini"
+
+
+def test_numerical_failure_exits_1_and_keeps_the_trajectory(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text(GOOD.replace("t_final = 0.5", "t_final = 0.5\nmax_speed = 0.01"))
+    r = cooplift("run", str(f), "--out", str(tmp_path / "o"))
+    assert r.returncode == 1 and "run stopped at t =" in r.stderr
+    assert (tmp_path / "o" / "trajectory.npz").exists()
+
+
+def test_list_names_the_thesis_scenarios():
+    r = cooplift("list")
+    assert r.returncode == 0 and "thesis/3.2.2" in r.stdout

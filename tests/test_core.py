@@ -1,0 +1,77 @@
+"""The compiled core: integrators against scipy DOP853, Lyapunov monotonicity, failure reports."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import cooplift as cl
+from cooplift import integrate, system
+from cooplift.scenario import build
+from cooplift.trajectory import split_signals
+
+from _support import constant_setpoints, max_rel_increase
+
+
+def _final_signals(p, y):
+    S = integrate.signals(np.array([20.0]), y[None, :], 1, system.signal_size(p), p)
+    return split_signals(S, p.n)
+
+
+@pytest.fixture(scope="module")
+def reference_322():
+    """scipy DOP853 at rtol 1e-10 on the same compiled right-hand side."""
+    p, y0 = build(cl.load_scenario("thesis/3.2.2"))
+    sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, 20.0), y0, method="DOP853",
+                    rtol=1e-10, atol=1e-12)
+    assert sol.success
+    return p, y0, sol.y[:, -1]
+
+
+@pytest.mark.parametrize("method", ["rk4", "dopri5"])
+def test_integrators_agree_with_dop853(reference_322, method):
+    p, y0, y_ref = reference_322
+    if method == "rk4":      # the scenario's documented step, 2 ms
+        _, Y, rows, status = integrate.rk4(y0, 0.0, 2e-3, 2, 10_000, p)
+    else:
+        _, Y, rows, status, _ = integrate.dopri5(y0, np.array([0.0, 20.0]), 1e-9, 1e-12,
+                                                 1e-4, 10**7, p)
+    assert status[0] == system.OK and rows == 2
+    got, ref = _final_signals(p, Y[-1]), _final_signals(p, y_ref)
+    for name in ("v", "v_c", "f", "thrust"):
+        rel = np.abs(got[name] - ref[name]).max() / np.abs(ref[name]).max()
+        assert rel < 1e-6, (name, rel)
+
+
+def test_lyapunov_function_never_increases_with_ideal_actuation():
+    sc = constant_setpoints(cl.variant(cl.load_scenario("thesis/3.2.2"),
+                                       {"attitude.loop": "ideal", "simulation.dt": 0.0005,
+                                        "simulation.output_dt": 0.001,
+                                        "simulation.t_final": 10.0}))
+    traj = cl.simulate(sc)
+    V = traj["V"]
+    assert V[0] > 1.0 and V[-1] < 1e-6 * V[0]
+    assert max_rel_increase(V) < 1e-9
+
+
+def test_failure_is_reported_with_time_signal_and_value():
+    sc = cl.variant(cl.load_scenario("thesis/3.2.2"), {"simulation.max_speed": 1.0})
+    traj = cl.simulate(sc)
+    st = traj.meta["status"]
+    assert not traj.ok and st["code"] == system.BOUND and st["signal"] == "v"
+    assert st["value"] > 1.0 and 0.0 < st["time"] < 20.0
+    assert traj.t[-1] <= st["time"] + 1e-12
+    assert np.all(np.isfinite(traj.states))
+    with pytest.raises(cl.SimulationFailed, match="max_speed"):
+        cl.simulate(sc, strict=True)
+
+
+def test_trajectory_roundtrip(tmp_path, thesis_322):
+    path = thesis_322.save(tmp_path / "t.npz")
+    back = cl.Trajectory.load(path)
+    assert np.array_equal(back.t, thesis_322.t)
+    assert np.array_equal(back["f"], thesis_322["f"])
+    assert back.meta["scenario"]["name"] == "thesis/3.2.2"
+    csv = back.to_csv(tmp_path / "t.csv")
+    header = csv.read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "thrust[1]" in header
+    assert not list(tmp_path.glob("*.part"))
