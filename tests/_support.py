@@ -16,3 +16,42 @@ def constant_setpoints(sc, v_d=(5.0, 0.0, 0.0)):
 def max_rel_increase(V):
     """Largest increase of a series between samples, relative to its initial value."""
     return float(np.diff(V).max() / V[0])
+
+
+def team(n, graph=None, contact=None, loop="ideal", t_final=20.0, law="consensus",
+         dt=0.002, output_dt=0.01, constant=True):
+    """A scenario document for n agents evenly around a 0.15 m payload, each pushing inward
+    with 2 N (the squeeze forces cancel), unknown mass, estimates spread over [0.1, 1.2] kg."""
+    ramp = {} if constant else {"law": "ramp", "tau": 1.0}
+    agents = []
+    for i in range(n):
+        a = 2 * np.pi * i / n
+        u = np.array([np.cos(a), np.sin(a), 0.0])
+        agents.append({"attachment": (0.15 * u).tolist(),
+                       "squeeze": [{"value": (-2.0 * u).round(15).tolist(), **ramp}],
+                       "mass_estimate": float(np.linspace(0.1, 1.2, n)[i])})
+    doc = {"name": f"team-{n}", "simulation": {"t_final": t_final, "dt": dt, "output_dt": output_dt},
+           "payload": {"mass": 1.5},
+           "control": {"law": law, "Gamma": [10, 10, 25],
+                       "velocity": [{"value": [1.0, 0.5, 0.0], **ramp}],
+                       "setpoint_shape": [{"value": [1.0, 0.0, 0.0], **ramp}],
+                       "estimation": {"gain": 1.0, **({"graph": graph} if graph else {})}},
+           "attitude": {"loop": loop}, "agents": agents}
+    if contact:
+        doc["contact"] = contact
+    # exact cancellation of the squeeze sums despite rounding
+    total = np.sum([a["squeeze"][0]["value"] for a in agents], axis=0)
+    agents[-1]["squeeze"][0]["value"] = (np.array(agents[-1]["squeeze"][0]["value"]) - total).tolist()
+    return cl.scenario.from_dict(doc)
+
+
+def ring(n):
+    return {"edges": [[i + 1, (i + 1) % n + 1] for i in range(n)]}
+
+
+def path(n):
+    return {"edges": [[i + 1, i + 2] for i in range(n - 1)]}
+
+
+def star(n):
+    return {"edges": [[1, i + 1] for i in range(1, n)]}

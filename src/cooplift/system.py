@@ -76,6 +76,7 @@ AGENT_SIGNALS = (
     Signal("M_hat", "kg", 1, "payload-mass estimate M_hat_i"),
     Signal("M_hat_rate", "kg/s", 1, "rate of the mass estimate (4.1)/(4.16)"),
     Signal("xi", "m/s", 3, "velocity error xi_i = x_i' - v^d (3.9)"),
+    Signal("f_error", "N", 3, "contact-force error f_i - f_i^d"),
     Signal("psi_att", "1", 1, "attitude error 0.5 ||R_i - R_i^d||^2 (Fig. 3.13)"),
     Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
 )
@@ -106,9 +107,9 @@ TEAM_OFFSET, NS_TEAM = _offsets(TEAM_SIGNALS)
 S_X, S_V, S_Z, S_F, S_FD, S_FD1, S_FC, S_FC1, S_FA, S_T, S_ACC = (
     AGENT_OFFSET[k] for k in ("x", "v", "z", "f", "f_d", "f_d_rate", "F_cmd", "F_cmd_rate", "F",
                               "thrust", "acc"))
-S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_PSI, S_SQ = (
+S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_FE, S_PSI, S_SQ = (
     AGENT_OFFSET[k] for k in ("euler", "euler_des", "euler_des_rate", "euler_error", "torque",
-                              "M_hat", "M_hat_rate", "xi", "psi_att", "squeeze"))
+                              "M_hat", "M_hat_rate", "xi", "f_error", "psi_att", "squeeze"))
 G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
 
@@ -277,6 +278,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             for j in range(3):
                 sig[o + S_XI + j] = v[j] - vd[j]
                 sig[o + S_EULE + j] = Phi_des[j] - Phi[j]
+                sig[o + S_FE + j] = f[j] - f_d[j]
             sig[o + S_PSI] = psi_thesis(euler_to_R(Phi), euler_to_R(Phi_des))
 
     a_c = sig[tb + G_AC:tb + G_AC + 3]

@@ -19,7 +19,8 @@ AXES = "xyz"
 
 
 class Spec(NamedTuple):
-    kind: str                        # agents | components | team | norm | estimates
+    kind: str        # agents | components | team | norm | estimates | agent1 | graph | snapshots
+                     # | xy | payload_error
     signal: str
     caption: str
     component: Optional[int] = None
@@ -40,6 +41,49 @@ FIGURES: dict[str, Spec] = {
                 "velocity (m/s)"),
     "3.5": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d", "velocity (m/s)"),
     "3.6": Spec("components", "f", "Contact forces", None, "f_d", "contact force (N)"),
+    # Chapter 4: unknown mass, adaptive law (4.1.3)
+    "4.1": Spec("agents", "euler", "Desired and actual roll angles (unknown M_c)", 0,
+                "euler_des", "roll phi (deg)", DEG),
+    "4.2": Spec("agents", "euler", "Desired and actual pitch angles (unknown M_c)", 1,
+                "euler_des", "pitch theta (deg)", DEG),
+    "4.3": Spec("agents", "thrust", "Thrusts converge and stay bounded", None, None,
+                "thrust T (N)"),
+    "4.4": Spec("components", "v", "Linear velocities of the agents", None, "v_d",
+                "velocity (m/s)"),
+    "4.5": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d", "velocity (m/s)"),
+    "4.6": Spec("components", "f", "Contact forces", None, "f_d", "contact force (N)"),
+    "4.7": Spec("estimates", "M_hat", "Mass estimates; their sum converges to the payload mass"),
+    # lift consensus, constant v_d (4.2.5)
+    "4.8": Spec("graph", "M_hat", "Communication topology"),
+    "4.9": Spec("norm", "xi", "Velocity error |v_i - v_d| of the agents", ylabel="|v_i - v_d| (m/s)"),
+    "4.10": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d",
+                 "velocity (m/s)"),
+    "4.11": Spec("norm", "f_error", "Contact-force error |f_i - f_i^d|",
+                 ylabel="|f_i - f_i^d| (N)"),
+    "4.12": Spec("estimates", "M_hat", "Mass estimates converge to M_c / 3 = 0.5 kg"),
+    "4.13": Spec("agent1", "f", "Contact force of agent 1 (z: 0.5 g = 4.905 N)", None, "f_d",
+                 "contact force (N)"),
+    "4.14": Spec("agents", "euler", "Desired and actual roll angles", 0, "euler_des",
+                 "roll phi (deg)", DEG),
+    "4.15": Spec("agents", "euler", "Desired and actual pitch angles", 1, "euler_des",
+                 "pitch theta (deg)", DEG),
+    # lift consensus, time-varying v_d (4.2.6)
+    "4.16": Spec("snapshots", "x", "Snapshots of agents and payload"),
+    "4.17": Spec("xy", "x", "Positions of the agents and the payload in x and y"),
+    "4.18": Spec("norm", "xi", "Velocity error |v_i - v_d| of the agents",
+                 ylabel="|v_i - v_d| (m/s)"),
+    "4.19": Spec("payload_error", "v_c", "Velocity error |v_c - v_d| of the payload",
+                 ylabel="|v_c - v_d| (m/s)"),
+    "4.20": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d",
+                 "velocity (m/s)"),
+    "4.21": Spec("norm", "f_error", "Contact-force error |f_i - f_i^d|",
+                 ylabel="|f_i - f_i^d| (N)"),
+    "4.22": Spec("agent1", "f", "Contact force of agent 1", None, "f_d", "contact force (N)"),
+    "4.23": Spec("estimates", "M_hat", "Mass estimates converge to M_c / 3 = 0.5 kg"),
+    "4.24": Spec("agents", "euler", "Desired and actual roll angles", 0, "euler_des",
+                 "roll phi (deg)", DEG),
+    "4.25": Spec("agents", "euler", "Desired and actual pitch angles", 1, "euler_des",
+                 "pitch theta (deg)", DEG),
 }
 
 
@@ -54,7 +98,10 @@ def figure(traj, number: str):
     spec = FIGURES[number]
     t = traj.t
     unit = signal_info(spec.signal).unit
-    if spec.kind == "components":
+    special = {"graph": _graph, "snapshots": _snapshots, "agent1": _agent1}
+    if spec.kind in special:
+        fig = special[spec.kind](traj, spec)
+    elif spec.kind == "components":
         fig, axs = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
         x = traj[spec.signal] * spec.scale
         des = traj[spec.desired] if spec.desired else None
@@ -84,6 +131,27 @@ def figure(traj, number: str):
                 if spec.signal == "thrust":
                     ax.plot(t, traj["F"][:, i, 2], ":", color=line.get_color(),
                             label=f"{_agent_label(i)} vertical part")
+        elif spec.kind == "norm":
+            x = np.linalg.norm(traj[spec.signal], axis=-1)
+            for i in range(traj.n_agents):
+                ax.plot(t, x[:, i], label=_agent_label(i))
+        elif spec.kind == "payload_error":
+            ax.plot(t, np.linalg.norm(traj["v_c"] - traj["v_d"][:, 0], axis=-1), label="payload")
+        elif spec.kind == "estimates":
+            M = traj["M_hat"]
+            for i in range(traj.n_agents):
+                ax.plot(t, M[:, i], label=_agent_label(i))
+            ax.plot(t, M.sum(axis=1), "k", label="sum")
+            M_c = traj.meta["scenario"]["payload"]["mass"]
+            ax.axhline(M_c, color="k", ls="--", lw=0.8, label=f"M_c = {M_c:g} kg")
+            ax.axhline(M_c / traj.n_agents, color="gray", ls=":", lw=0.8,
+                       label=f"M_c / N = {M_c / traj.n_agents:.3g} kg")
+        elif spec.kind == "xy":
+            x = traj["x"]
+            for i in range(traj.n_agents):
+                ax.plot(x[:, i, 0], x[:, i, 1], label=_agent_label(i))
+            ax.plot(traj["x_c"][:, 0], traj["x_c"][:, 1], "k--", label="payload")
+            ax.set_aspect("equal", adjustable="datalim")
         elif spec.kind == "team":
             x = traj[spec.signal]
             for j in range(3):
@@ -91,12 +159,73 @@ def figure(traj, number: str):
                 if spec.desired:
                     ax.plot(t, traj[spec.desired][:, 0, j], "--", color=line.get_color(),
                             label=f"{AXES[j]} desired")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(spec.ylabel or f"{spec.signal} ({unit})")
+        ax.set_xlabel("x (m)" if spec.kind == "xy" else "time (s)")
+        ax.set_ylabel("y (m)" if spec.kind == "xy" else (spec.ylabel or f"{spec.signal} ({unit})"))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, ncol=2)
     fig.suptitle(f"Fig. {number}: {spec.caption}")
     fig.tight_layout()
+    return fig
+
+
+def _agent1(traj, spec):
+    fig, axs = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for j, ax in enumerate(axs):
+        ax.plot(traj.t, traj[spec.signal][:, 0, j], label="agent 1")
+        ax.plot(traj.t, traj[spec.desired][:, 0, j], "--", label="agent 1 desired")
+        ax.set_ylabel(f"{AXES[j]} (N)")
+        ax.grid(alpha=0.3)
+    axs[0].legend(fontsize=8)
+    axs[-1].set_xlabel("time (s)")
+    return fig
+
+
+def _graph(traj, spec):
+    """The communication graph of the consensus law, agents on a circle."""
+    from ..graph import laplacian  # noqa: PLC0415
+    from ..scenario import Scenario  # noqa: PLC0415
+
+    sc = Scenario.model_validate(traj.meta["scenario"])
+    n = sc.n
+    L = laplacian(sc.control.estimation.graph, n) if sc.control.estimation.graph else np.zeros((n, n))
+    ang = np.pi / 2 - 2 * np.pi * np.arange(n) / n
+    xy = np.column_stack([np.cos(ang), np.sin(ang)])
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    for i in range(n):
+        for j in range(i + 1, n):
+            if L[i, j] != 0:
+                ax.plot(*xy[[i, j]].T, "k-", lw=1.5, zorder=1)
+    ax.scatter(*xy.T, s=900, c="#cfe3ff", edgecolors="k", zorder=2)
+    for i in range(n):
+        ax.annotate(str(i + 1), xy[i], ha="center", va="center", fontsize=14, zorder=3)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.margins(0.25)
+    return fig
+
+
+def _snapshots(traj, spec, times=None):
+    """3D snapshots: payload (disc of its radius), agents, links, at several instants."""
+    x, xc = traj["x"], traj["x_c"]
+    radius = traj.meta["scenario"]["payload"]["radius"]
+    times = times or np.linspace(traj.t[0], traj.t[-1], 6)
+    fig = plt.figure(figsize=(8, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*xc.T, "k:", lw=0.8)
+    th = np.linspace(0, 2 * np.pi, 40)
+    for k, tk in enumerate(times):
+        j = int(np.argmin(np.abs(traj.t - tk)))
+        c = xc[j]
+        ax.plot(c[0] + radius * np.cos(th), c[1] + radius * np.sin(th), np.full_like(th, c[2]),
+                color="0.3")
+        for i in range(traj.n_agents):
+            ax.plot(*np.column_stack([c, x[j, i]]), color=f"C{i}", lw=1.5)
+            ax.scatter(*x[j, i], color=f"C{i}", s=25, label=_agent_label(i) if k == 0 else None)
+        ax.text(*(c + [0, 0, 0.3]), f"{traj.t[j]:.1f} s", fontsize=7)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.legend(fontsize=8)
     return fig
 
 
