@@ -14,6 +14,9 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Simulate and control teams of quadcopters that carry a payload together.")
+from .hardware.cli import arm_app  # noqa: E402
+
+app.add_typer(arm_app, name="arm", help="Talk to the arm's servo controller (thesis Ch. 7).")
 err = Console(stderr=True)
 out = Console()
 

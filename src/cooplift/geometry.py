@@ -122,7 +122,7 @@ def quat_rate_inertial(q, omega):
     """Quaternion kinematics with the angular velocity in the inertial frame (5.3)-(5.4).
 
     ``q' = 0.5 * [0, omega] * q``, i.e. ``q0' = -0.5 qv.omega`` and
-    ``qv' = 0.5 (q0 omega - omega x qv)``.
+    ``qv' = 0.5 (q0 omega + omega x qv)``.
     """
     return 0.5 * quat_mul(np.array([0.0, omega[0], omega[1], omega[2]]), q)
 

@@ -1,0 +1,89 @@
+"""Speed of the compiled core on thesis scenarios: cold and warm times, real-time factor,
+steps, and the deviation from a scipy DOP853 reference (rtol 1e-10) on the same right-hand
+side. Prints a table; run with `python benchmarks/bench_core.py`."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import cooplift as cl
+from cooplift import integrate, system
+from cooplift.scenario import build
+from cooplift.trajectory import split_signals
+
+SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5"]
+COLD = """
+import time; t0 = time.perf_counter()
+import cooplift as cl
+cl.simulate(cl.load_scenario("{name}"))
+print(time.perf_counter() - t0)
+"""
+
+
+def cold_seconds(name: str, cache_dir: str) -> float:
+    """Wall time of a fresh process that imports cooplift and runs the scenario."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    out = subprocess.run([sys.executable, "-c", COLD.format(name=name)], env=env, check=True,
+                         capture_output=True, text=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def final_signals(p, y):
+    S = integrate.signals(np.zeros(1), y[None, :], 1, system.signal_size(p), p)
+    return split_signals(S, p.n)
+
+
+def deviation(p, y, y_ref) -> float:
+    got, ref = final_signals(p, y), final_signals(p, y_ref)
+    return max(np.abs(got[k] - ref[k]).max() / np.abs(ref[k]).max()
+               for k in ("v", "v_c", "f", "thrust"))
+
+
+def main():
+    rows = []
+    for name in SCENARIOS:
+        sc = cl.load_scenario(name)
+        with tempfile.TemporaryDirectory() as cache:
+            cold_compile = cold_seconds(name, cache)    # compiles and fills the cache
+            cold_cached = cold_seconds(name, cache)     # second run: import + cache load
+        p, y0 = build(sc)
+        T = sc.simulation.t_final
+        t0 = time.perf_counter()
+        sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, T), y0, method="DOP853",
+                        rtol=1e-10, atol=1e-12)
+        scipy_s = time.perf_counter() - t0
+        y_ref = sol.y[:, -1]
+        for dt in (sc.simulation.dt, 2 * sc.simulation.dt):
+            n = int(round(T / dt))
+            integrate.rk4(y0, 0.0, dt, 2, 1, p)
+            best = np.inf
+            for _ in range(5):
+                t0 = time.perf_counter()
+                _, Y, _, _ = integrate.rk4(y0, 0.0, dt, 2, n, p)
+                best = min(best, time.perf_counter() - t0)
+            rows.append((name, f"rk4 {dt * 1e3:g} ms", cold_compile, cold_cached, best, T / best,
+                         n, deviation(p, Y[-1], y_ref), scipy_s / best))
+        _, Y, _, _, steps = integrate.dopri5(y0, np.array([0.0, T]), 1e-9, 1e-12, 1e-4, 10**8, p)
+        t0 = time.perf_counter()
+        integrate.dopri5(y0, np.array([0.0, T]), 1e-9, 1e-12, 1e-4, 10**8, p)
+        w = time.perf_counter() - t0
+        rows.append((name, "dopri5 rtol 1e-9", cold_compile, cold_cached, w, T / w, steps,
+                     deviation(p, Y[-1], y_ref), scipy_s / w))
+        rows.append((name, "scipy DOP853 1e-10", float("nan"), float("nan"), scipy_s, T / scipy_s,
+                     sol.nfev, 0.0, 1.0))
+    head = ("scenario", "integrator", "cold s", "cold cached s", "warm s", "real-time x",
+            "steps", "rel. dev", "x scipy")
+    print(" | ".join(f"{h:>14s}" for h in head))
+    for r in rows:
+        print(" | ".join([f"{r[0]:>14s}", f"{r[1]:>14s}"] + [f"{v:14.3g}" for v in r[2:]]))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""pyserial URL handlers of cooplift (found through ``serial.protocol_handler_packages``)."""

@@ -1,0 +1,96 @@
+"""Rigid payload carried at N contact points: kinematics (5.1)-(5.6), dynamics (5.8)-(5.9).
+
+State conventions (DESIGN.md section 5): attitude as a unit quaternion ``q = [q0, qv]``
+(scalar first) with ``R_c = quat_to_R(q)`` (5.1); angular velocity ``Omega_c`` in the
+inertial frame, so ``q' = quat_rate_inertial(q, Omega_c)`` (5.3)-(5.4). Attachment vectors
+``r`` (N, 3) are fixed in the payload body frame, measured from the centre of mass; contact
+forces ``f`` (N, 3) are the inertial-frame forces the agents exert on the payload.
+
+The rotational dynamics are the corrected form of (5.9): the printed equation uses the body
+inertia ``I_c`` with the inertial angular velocity, which is right only for an isotropic
+payload (DESIGN.md section 6). Here the body-frame Euler equation is used, which is the
+inertial-frame equation with ``J = R_c I_c R_c^T`` in place of ``I_c``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from cooplift.geometry import E3, cross, quat_to_R
+
+
+@njit(cache=True, error_model="numpy")
+def contact_points(x_c, q, r):
+    """Contact points ``a_i = x_c + R_c r_i`` (5.5), shape (N, 3), in metres."""
+    R = quat_to_R(q)
+    a = np.empty(r.shape)
+    for i in range(r.shape[0]):
+        a[i] = x_c + R @ r[i]
+    return a
+
+
+@njit(cache=True, error_model="numpy")
+def contact_point_velocities(x_c_dot, q, Omega_c, r):
+    """Contact-point velocities ``a_i' = x_c' + Omega_c x (R_c r_i)`` (5.6), shape (N, 3), m/s.
+
+    (5.6) as printed lacks the time derivative on ``(R_c r_i)``; ``d/dt (R_c r_i) =
+    Omega_c^ R_c r_i`` because ``Omega_c`` is the inertial angular velocity.
+    """
+    R = quat_to_R(q)
+    a_dot = np.empty(r.shape)
+    for i in range(r.shape[0]):
+        a_dot[i] = x_c_dot + cross(Omega_c, R @ r[i])
+    return a_dot
+
+
+@njit(cache=True, error_model="numpy")
+def inv3(A):
+    """Inverse of a 3x3 matrix by cofactors: columns ``a1 x a2, a2 x a0, a0 x a1`` over ``det A``.
+
+    Written out because numba's LAPACK-backed ``np.linalg`` costs seconds of compile time.
+    """
+    adj_T = np.empty((3, 3))
+    adj_T[0] = cross(A[1], A[2])
+    adj_T[1] = cross(A[2], A[0])
+    adj_T[2] = cross(A[0], A[1])
+    # Rows, then one transpose: numba compiles column assignment far more slowly.
+    return np.ascontiguousarray(adj_T.T) / (A[0] @ adj_T[0])
+
+
+@njit(cache=True, error_model="numpy")
+def inertia_inertial(q, I_c_body):
+    """Payload inertia about its centre of mass, inertial frame: ``R_c I_c R_c^T`` (kg m^2), (5.9)."""
+    R = quat_to_R(q)
+    return R @ I_c_body @ R.T
+
+
+@njit(cache=True, error_model="numpy")
+def contact_wrench(q, f, r):
+    """Net contact force ``sum f_i`` (N) and moment ``sum (R_c r_i) x f_i`` (N m), (5.8)-(5.9)."""
+    R = quat_to_R(q)
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for i in range(r.shape[0]):
+        force += f[i]
+        moment += cross(R @ r[i], f[i])
+    return force, moment
+
+
+@njit(cache=True, error_model="numpy")
+def payload_accelerations(q, Omega_c, f, r, M_c, I_c_body, g):
+    """Payload accelerations ``(x_c'', Omega_c')`` in m/s^2 and rad/s^2, (5.8) and corrected (5.9).
+
+    ``M_c x_c'' = sum f_i - M_c g e3`` (5.8). For the rotation, the body-frame Euler equation
+    ``I_c w' = R_c^T tau - w x I_c w`` with ``w = R_c^T Omega_c`` and
+    ``tau = sum (R_c r_i) x f_i``; then ``Omega_c' = R_c w'`` (the ``R_c' w`` term is
+    ``Omega_c x Omega_c = 0``). In the inertial frame this reads
+    ``J Omega_c' = tau - Omega_c x J Omega_c`` with ``J = R_c I_c R_c^T``; the printed (5.9)
+    has ``I_c`` in place of ``J``. ``I_c_body`` (3, 3) is the inertia in the payload frame.
+    """
+    force, moment = contact_wrench(q, f, r)
+    x_c_ddot = force / M_c - g * E3
+    R = quat_to_R(q)
+    w = R.T @ Omega_c
+    w_dot = inv3(I_c_body) @ (R.T @ moment - cross(w, I_c_body @ w))
+    return x_c_ddot, R @ w_dot
