@@ -4,7 +4,11 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+
+import cooplift as cl
+from cooplift.scenario import build
 
 GOOD = """
 name = "mini"
@@ -91,3 +95,11 @@ def test_numerical_failure_exits_1_and_keeps_the_trajectory(tmp_path):
 def test_list_names_the_thesis_scenarios():
     r = cooplift("list")
     assert r.returncode == 0 and "thesis/3.2.2" in r.stdout
+
+
+def test_defaults_are_validated_like_given_values(tmp_path):
+    """The default Gamma (3 diagonal entries) becomes the 3x3 matrix the core indexes."""
+    f = tmp_path / "s.toml"
+    f.write_text(GOOD)
+    p, _ = build(cl.load_scenario(f))
+    assert p.Gamma.shape == (2, 3, 3) and (p.Gamma == 10 * np.eye(3)).all()
