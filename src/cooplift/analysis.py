@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from .scenario import Claim
+from .system import AGENT_NAMES
 
 
 def claim_series(traj, claim: Claim) -> np.ndarray:
     """The time series a claim is about: shape (K, A) with one column per agent checked
     (one column for team signals or ``agent = "sum"``)."""
     x = np.asarray(traj[claim.signal], dtype=float)
-    per_agent = x.ndim >= 2 and x.shape[1] == traj.n_agents and claim.signal not in (
-        "x_c", "v_c", "acc_c", "f_sum", "v_d", "shape")
-    if claim.signal in ("v_d", "shape"):
+    per_agent = claim.signal in AGENT_NAMES
+    if x.ndim == 3 and not per_agent:  # team signal with its derivatives: the value row
         x = x[:, 0]
     if per_agent:
         if claim.agent == "sum":

@@ -39,7 +39,7 @@ def _progress():
 
 def run_one(sc, out_dir: Path, formats=("png",), progress=None) -> dict:
     """Simulate a scenario and write trajectory.npz, summary.json and its figures to out_dir."""
-    from .plot import save_figures
+    from .plot import FIGURES, save_figures
     from .simulate import simulate
 
     traj = simulate(sc, progress=progress)
@@ -47,8 +47,6 @@ def run_one(sc, out_dir: Path, formats=("png",), progress=None) -> dict:
     traj.save(out_dir / "trajectory.npz")
     summary = traj.summary()
     _write_json(out_dir / "summary.json", summary)
-    from .plot.figures import FIGURES
-
     save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
     return summary
 

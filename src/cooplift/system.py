@@ -92,6 +92,8 @@ TEAM_SIGNALS = (
     Signal("V2", "J", 1, "estimate Lyapunov term V_2 of (4.12) / (4.34)"),
 )
 
+AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
+
 
 def _offsets(signals):
     out, k = {}, 0

@@ -13,6 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..system import AGENT_NAMES  # noqa: E402
 from ..trajectory import signal_info  # noqa: E402
 
 AXES = "xyz"
@@ -108,10 +109,10 @@ def figure(traj, number: str):
         for j, ax in enumerate(axs):
             for i in range(traj.n_agents):
                 line, = ax.plot(t, x[:, i, j], label=_agent_label(i))
-                if des is not None and des.ndim == 3 and des.shape[1] == traj.n_agents:
+                if des is not None and spec.desired in AGENT_NAMES:
                     ax.plot(t, des[:, i, j] * spec.scale, "--", color=line.get_color(),
                             label=f"{_agent_label(i)} desired")
-            if des is not None and des.ndim == 3 and des.shape[1] == 3:  # team reference rows
+            if des is not None and spec.desired not in AGENT_NAMES:  # team reference, value row
                 ax.plot(t, des[:, 0, j], "k--", label="desired")
             ax.set_ylabel(f"{AXES[j]} ({unit})")
             ax.grid(alpha=0.3)
