@@ -60,7 +60,7 @@ def main():
                         rtol=1e-10, atol=1e-12)
         scipy_s = time.perf_counter() - t0
         y_ref = sol.y[:, -1]
-        for dt in (sc.simulation.dt, 2 * sc.simulation.dt):
+        for dt in (0.002, 0.004, 0.005):
             n = int(round(T / dt))
             integrate.rk4(y0, 0.0, dt, 2, 1, p)
             best = np.inf

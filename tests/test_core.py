@@ -30,8 +30,9 @@ def reference_322():
 @pytest.mark.parametrize("method", ["rk4", "dopri5"])
 def test_integrators_agree_with_dop853(reference_322, method):
     p, y0, y_ref = reference_322
-    if method == "rk4":      # the scenario's documented step, 2 ms
-        _, Y, rows, status = integrate.rk4(y0, 0.0, 2e-3, 2, 10_000, p)
+    dt = cl.load_scenario("thesis/3.2.2").simulation.dt
+    if method == "rk4":      # the scenario's documented step
+        _, Y, rows, status = integrate.rk4(y0, 0.0, dt, 2, int(round(20.0 / dt)), p)
     else:
         _, Y, rows, status, _ = integrate.dopri5(y0, np.array([0.0, 20.0]), 1e-9, 1e-12,
                                                  1e-4, 10**7, p)

@@ -184,8 +184,7 @@ def agent_chain(t, y, mode):
     f_d, f_d1, f_d2 = f_desired(t)
     a, a_dot = anchor(t)
     f, f_dot = K_SPRING * (x - a), K_SPRING * (v - a_dot)
-    F = np.empty(3)
-    commanded_force(GAMMA, v, v_d, f_d, M_AGENT, GRAV, F)
+    F = np.array(commanded_force(GAMMA, v, v_d, f_d, M_AGENT, GRAV))
     T = G.thrust(F, R, mode, 1)
     x_ddot = (T * R[:, 2] - f) / M_AGENT - GRAV * E3
     F_dot = G.force_rate(GAMMA, x_ddot, v_d1, f_d1)

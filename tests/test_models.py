@@ -39,20 +39,17 @@ def test_contact_force_is_the_gradient_and_stiffness_the_hessian(p):
     b, h = 1234.0, 1e-6
     for _ in range(20):
         z = rng.normal(scale=0.01, size=3)
-        f, K = np.empty(3), np.empty((3, 3))
-        contact.force(0, b, p, z, f)
-        contact.stiffness(0, b, p, z, K)
+        f = np.array(contact.force(0, b, p, z))
+        K = contact.stiffness(0, b, p, z)
         for j in range(3):
             e = np.zeros(3)
             e[j] = h * np.linalg.norm(z)
             dP = (contact.potential(0, b, p, z + e) - contact.potential(0, b, p, z - e)) / (2 * e[j])
             assert dP == pytest.approx(f[j], rel=1e-6, abs=1e-9 * b)
-            fp, fm = np.empty(3), np.empty(3)
-            contact.force(0, b, p, z + e, fp)
-            contact.force(0, b, p, z - e, fm)
+            fp = np.array(contact.force(0, b, p, z + e))
+            fm = np.array(contact.force(0, b, p, z - e))
             assert np.allclose((fp - fm) / (2 * e[j]), K[:, j], rtol=1e-6, atol=1e-6 * b)
-        zd = np.empty(3)
-        contact.deformation(0, b, p, f, zd)
+        zd = np.array(contact.deformation(0, b, p, f))
         assert np.allclose(zd, z, rtol=1e-10, atol=1e-15)
 
 

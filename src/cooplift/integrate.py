@@ -13,15 +13,16 @@ from numba import njit
 from .system import NONFINITE, OK, STEP_LIMIT, evaluate, signal_size
 
 
-@njit(cache=True, error_model="numpy")
-def _rhs(t, y, p, status, sig, dydt):
-    evaluate(t, y, p, dydt, sig, status, False)
+def rhs(t, y, p):
+    """The state derivative at (t, y), callable from Python (e.g. for scipy references)."""
+    dydt = np.empty_like(y)
+    _rhs(t, y, p, dydt)
     return dydt
 
 
-def rhs(t, y, p):
-    """Uncompiled-call convenience: the state derivative at (t, y), e.g. for scipy references."""
-    return _rhs(t, y, p, np.zeros(4), np.empty(signal_size(p)), np.empty_like(y))
+@njit(cache=True, error_model="numpy")
+def _rhs(t, y, p, dydt):
+    evaluate(t, y, p, dydt, np.empty(signal_size(p)), np.zeros(4), False)
 
 
 @njit(cache=True, error_model="numpy")
@@ -36,42 +37,45 @@ def _check(y, status):
     return status[0] == OK
 
 
+_RK4_C = (0.0, 0.5, 0.5, 1.0)
+_RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+
+
 @njit(cache=True, error_model="numpy")
 def rk4(y0, t0, dt, n_out, stride, p):
     """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
 
     Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
     row is the state just before the failing step and ``status`` = [code, agent, value, time].
+    The closed loop is called from one place and inlined there: passing the parameter record
+    to a separate function costs more than the right-hand side itself.
     """
     m = y0.size
     Y = np.empty((n_out, m))
     T = np.empty(n_out)
     status = np.zeros(4)
     sig = np.empty(signal_size(p))
-    k1, k2, k3, k4 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    K = np.empty((4, m))
     ys = np.empty(m)
+    y_new = np.empty(m)
     y = y0.copy()
     Y[0] = y
     T[0] = t0
     t = t0
     for k in range(1, n_out):
         for _ in range(stride):
-            _rhs(t, y, p, status, sig, k1)
+            for st in range(4):
+                h = _RK4_C[st] * dt
+                for j in range(m):
+                    ys[j] = y[j] + h * K[st - 1, j] if st > 0 else y[j]
+                evaluate(t + h, ys, p, K[st], sig, status, False)
             for j in range(m):
-                ys[j] = y[j] + 0.5 * dt * k1[j]
-            _rhs(t + 0.5 * dt, ys, p, status, sig, k2)
-            for j in range(m):
-                ys[j] = y[j] + 0.5 * dt * k2[j]
-            _rhs(t + 0.5 * dt, ys, p, status, sig, k3)
-            for j in range(m):
-                ys[j] = y[j] + dt * k3[j]
-            _rhs(t + dt, ys, p, status, sig, k4)
-            for j in range(m):
-                ys[j] = y[j] + dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            if not _check(ys, status):
+                y_new[j] = y[j] + dt * (_RK4_B[0] * K[0, j] + _RK4_B[1] * K[1, j]
+                                        + _RK4_B[2] * K[2, j] + _RK4_B[3] * K[3, j])
+            if not _check(y_new, status):
                 status[3] = t
                 return T, Y, k, status
-            y[:] = ys
+            y[:] = y_new
             t += dt
         Y[k] = y
         T[k] = t0 + k * stride * dt
@@ -120,13 +124,12 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
                 return t_out, Y, k, status, steps
             last = t + h >= t_out[k]
             hs = t_out[k] - t if last else h
-            _rhs(t, y, p, status, sig, K[0])
-            for s in range(1, 7):
+            for s in range(7):   # one call site, inlined (see rk4)
                 ys = y.copy()
                 for j in range(s):
                     if _A[s, j] != 0.0:
                         ys += hs * _A[s, j] * K[j]
-                _rhs(t + _C[s] * hs, ys, p, status, sig, K[s])
+                evaluate(t + _C[s] * hs, ys, p, K[s], sig, status, False)
             y_new = y.copy()
             err = np.zeros(m)
             for s in range(7):

@@ -49,18 +49,19 @@ def _law(law, t, t0, a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def evaluate(terms, t, out):
-    """Value, first and second time derivative of a reference at time t, into ``out[0:3]``,
-    ``out[3:6]``, ``out[6:9]``. Derivatives are those of the active pieces: a jump between
-    windows has no impulse."""
-    for j in range(9):
-        out[j] = 0.0
-    for k in range(terms.shape[0]):
+def evaluate(terms, t, first, stop):
+    """Value, first and second time derivative (three 3-tuples) at time t of the reference
+    made of rows ``first:stop`` of ``terms``.
+
+    Derivatives are those of the active pieces: a jump between windows has no impulse.
+    """
+    v0 = v1 = v2 = d0 = d1 = d2 = a0 = a1 = a2 = 0.0
+    for k in range(first, stop):
         if t < terms[k, 1] or t >= terms[k, 2]:
             continue
         s, s1, s2 = _law(int(terms[k, 0]), t, terms[k, 1], terms[k, 3], terms[k, 4])
-        for j in range(3):
-            v = terms[k, 5 + j]
-            out[j] += v * s
-            out[3 + j] += v * s1
-            out[6 + j] += v * s2
+        x, y, z = terms[k, 5], terms[k, 6], terms[k, 7]
+        v0, v1, v2 = v0 + x * s, v1 + y * s, v2 + z * s
+        d0, d1, d2 = d0 + x * s1, d1 + y * s1, d2 + z * s1
+        a0, a1, a2 = a0 + x * s2, a1 + y * s2, a2 + z * s2
+    return (v0, v1, v2), (d0, d1, d2), (a0, a1, a2)

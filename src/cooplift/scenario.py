@@ -246,10 +246,8 @@ class Scenario(_Model):
         total = np.zeros((grid.size, 3))
         for a in self.agents:
             tab = _table(a.squeeze)
-            out = np.empty(9)
             for k, t in enumerate(grid):
-                references.evaluate(tab, t, out)
-                total[k] += out[:3]
+                total[k] += references.evaluate(tab, t, 0, tab.shape[0])[0]
         worst = np.abs(total).max(axis=0)
         if worst[:2].max() > 1e-9:
             raise ValueError(
@@ -413,7 +411,8 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         contact_b=np.full(n, sc.contact.stiffness), contact_p=np.full(n, float(sc.contact.p)),
         est_gain=np.full(n, sc.control.estimation.gain),
         est_sign=-1.0 if sc.control.estimation.sign == "proof" else 1.0,
-        laplacian=L, v_d=_table(sc.control.velocity), squeeze=squeeze,
+        laplacian=L, v_d=_table(sc.control.velocity),
+        squeeze=squeeze.reshape(n * kmax, references.ROW), squeeze_rows=kmax,
         shape=_table(sc.control.setpoint_shape), psi_des=np.full(n, att_c.yaw),
         K=tile(att_c.K), Kp=tile(att_c.Kp), Kd=tile(att_c.Kd), pd_length=att_c.length,
         max_speed=sc.simulation.max_speed,

@@ -137,7 +137,8 @@ class Params(NamedTuple):
     est_sign: float           # -1: the sign the proof needs; +1: as printed in (4.1)
     laplacian: np.ndarray     # (N, N) consensus Laplacian (4.21); zeros without consensus
     v_d: np.ndarray           # reference terms of v^d(t) (references.py)
-    squeeze: np.ndarray       # (N, K, ROW) reference terms of the squeeze setpoints
+    squeeze: np.ndarray       # (N*K, ROW) squeeze-setpoint terms, agent i in rows i*K:(i+1)*K
+    squeeze_rows: int         # K
     shape: np.ndarray         # reference terms of the setpoint shape s(t) (x component)
     psi_des: np.ndarray       # (N,) desired yaw (rad)
     K: np.ndarray             # (N, 3) PD gains K_1..3 of (2.16)
@@ -173,6 +174,28 @@ def _fail(status, code, agent, value):
 
 
 @njit(cache=True, error_model="numpy")
+def _get3(a, k):
+    """The 3-vector a[k:k+3] as a tuple (no array view: views cost refcount traffic)."""
+    return (a[k], a[k + 1], a[k + 2])
+
+
+@njit(cache=True, error_model="numpy")
+def _put3(a, k, v):
+    a[k], a[k + 1], a[k + 2] = v[0], v[1], v[2]
+
+
+@njit(cache=True, error_model="numpy")
+def _row3(A, i):
+    return (A[i, 0], A[i, 1], A[i, 2])
+
+
+@njit(cache=True, error_model="numpy")
+def _mat3(A, i):
+    return ((A[i, 0, 0], A[i, 0, 1], A[i, 0, 2]), (A[i, 1, 0], A[i, 1, 1], A[i, 1, 2]),
+            (A[i, 2, 0], A[i, 2, 1], A[i, 2, 2]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate(t, y, p, dydt, sig, status, log):
     """State derivative ``dydt`` and signal row ``sig`` of the closed loop at time ``t``.
 
@@ -181,116 +204,114 @@ def evaluate(t, y, p, dydt, sig, status, log):
     """
     n, na, g = p.n, p.na, p.g
     pay = n * na
-    x_c = y[pay:pay + 3]
-    v_c = y[pay + 3:pay + 6]
     tb = n * NS_AGENT
-    vd = sig[tb + G_VD:tb + G_VD + 9]  # rows of 3: v^d, v^d', v^d''
-    references.evaluate(p.v_d, t, vd)
-    sh = sig[tb + G_SH:tb + G_SH + 9]
-    references.evaluate(p.shape, t, sh)
-    s, s1 = sh[0], sh[3]
+    x_c = _get3(y, pay)
+    v_c = _get3(y, pay + 3)
+    v_d, v_d1, v_d2 = references.evaluate(p.v_d, t, 0, p.v_d.shape[0])
+    sh, sh1, sh2 = references.evaluate(p.shape, t, 0, p.shape.shape[0])
+    s, s1 = sh[0], sh1[0]
     share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
-    f_sum = sig[tb + G_FS:tb + G_FS + 3]
-    for j in range(3):
-        f_sum[j] = 0.0
 
-    # Contact forces (2.3)-(2.4) first: every agent's law and the payload need all of them.
+    # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
+    fs0 = fs1 = fs2 = 0.0
     for i in range(n):
-        b, o = i * na, i * NS_AGENT
-        z = sig[o + S_Z:o + S_Z + 3]
-        f = sig[o + S_F:o + S_F + 3]
-        deformation(y[b + X:b + X + 3], x_c, p.r[i], z)
-        contact.force(p.contact_kind, p.contact_b[i], p.contact_p[i], z, f)
-        for j in range(3):
-            f_sum[j] += f[j]
+        o = i * NS_AGENT
+        z = deformation(_get3(y, i * na + X), x_c, _row3(p.r, i))
+        f = contact.force(p.contact_kind, p.contact_b[i], p.contact_p[i], z)
+        _put3(sig, o + S_Z, z)
+        _put3(sig, o + S_F, f)
+        fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
 
     for i in range(n):
         b, o = i * na, i * NS_AGENT
-        v = y[b + V:b + V + 3]
-        f = sig[o + S_F:o + S_F + 3]
+        v = _get3(y, b + V)
+        f = _get3(sig, o + S_F)
         # Payload-mass estimate (4.1)/(4.16) and the lift it asks for, (3.2) or (4.3).
         dM = 0.0
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
                 consensus += p.laplacian[i, j] * y[j * na + MHAT]
-            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, v[2] - vd[2], consensus)
+            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, v[2] - v_d[2], consensus)
             lift, lift1 = y[b + MHAT] * g, dM * g
         else:
             lift, lift1 = share * g, 0.0
-        sq = sig[o + S_SQ:o + S_SQ + 9]
-        references.evaluate(p.squeeze[i], t, sq)
-        f_d = sig[o + S_FD:o + S_FD + 3]
-        f_d1 = sig[o + S_FD1:o + S_FD1 + 3]
-        for j in range(3):
-            f_d[j] = sq[j]
-            f_d1[j] = sq[3 + j]
-        f_d[2] += s * lift
-        f_d1[2] += s1 * lift + s * lift1
-
-        F = sig[o + S_FC:o + S_FC + 3]
-        commanded_force(p.Gamma[i], v, vd[0:3], f_d, p.m[i], g, F)
+        k = p.squeeze_rows
+        sq, sq1, sq2 = references.evaluate(p.squeeze, t, i * k, (i + 1) * k)
+        f_d = (sq[0], sq[1], sq[2] + s * lift)
+        f_d1 = (sq1[0], sq1[1], sq1[2] + s1 * lift + s * lift1)
+        Gamma = _mat3(p.Gamma, i)
+        F = commanded_force(Gamma, v, v_d, f_d, p.m[i], g)
         T, phi_d, theta_d, ok = force_to_attitude(F, p.psi_des[i])
-        Phi_des = sig[o + S_EULD:o + S_EULD + 3]
-        Phi_des[0], Phi_des[1], Phi_des[2] = phi_d, theta_d, p.psi_des[i]
-        F_app = sig[o + S_FA:o + S_FA + 3]
-        a = sig[o + S_ACC:o + S_ACC + 3]
-        tau = sig[o + S_TAU:o + S_TAU + 3]
-        Phi = sig[o + S_EUL:o + S_EUL + 3]
+        Phi_des = (phi_d, theta_d, p.psi_des[i])
         if p.attitude == ATT_IDEAL:
-            for j in range(3):
-                F_app[j] = F[j]
-                Phi[j] = Phi_des[j]
-                tau[j] = 0.0
-            translational_acceleration(F_app, f, p.m[i], g, a)
+            F_app = F
+            Phi = Phi_des
+            Phi_des_dot = (0.0, 0.0, 0.0)
+            tau = (0.0, 0.0, 0.0)
+            F1 = (0.0, 0.0, 0.0)
+            a = translational_acceleration(F_app, f, p.m[i], g)
         else:
             if not ok:
                 _fail(status, FZ_NONPOSITIVE, i, F[2])
-            Phi_dot = y[b + ATT + 3:b + ATT + 6]
-            for j in range(3):
-                Phi[j] = y[b + ATT + j]
-                dydt[b + ATT + j] = Phi_dot[j]
-            applied_force(T, Phi, F_app)
-            translational_acceleration(F_app, f, p.m[i], g, a)
+            Phi = _get3(y, b + ATT)
+            Phi_dot = _get3(y, b + ATT + 3)
+            F_app = applied_force(T, Phi)
+            a = translational_acceleration(F_app, f, p.m[i], g)
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
-            F1 = sig[o + S_FC1:o + S_FC1 + 3]
-            commanded_force(p.Gamma[i], a, vd[3:6], f_d1, 0.0, g, F1)
+            F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             phi_d1, theta_d1 = attitude_rates(F, F1, p.psi_des[i])
-            Phi_des_dot = sig[o + S_EULD1:o + S_EULD1 + 3]
-            Phi_des_dot[0], Phi_des_dot[1], Phi_des_dot[2] = phi_d1, theta_d1, 0.0
-            pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, p.J[i],
-                      p.K[i], p.Kp[i], p.Kd[i], p.pd_length, tau)
-            euler_attitude_acceleration(Phi_dot, tau, p.J[i], dydt[b + ATT + 3:b + ATT + 6])
+            Phi_des_dot = (phi_d1, theta_d1, 0.0)
+            J = _row3(p.J, i)
+            tau = pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, J,
+                            _row3(p.K, i), _row3(p.Kp, i), _row3(p.Kd, i), p.pd_length)
+            _put3(dydt, b + ATT, Phi_dot)
+            _put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau, J))
             if gimbal_margin(Phi[1]) < 1e-3:
                 _fail(status, GIMBAL_LOCK, i, Phi[1])
-        for j in range(3):
-            dydt[b + X + j] = v[j]
-            dydt[b + V + j] = a[j]
+        _put3(dydt, b + X, v)
+        _put3(dydt, b + V, a)
         dydt[b + MHAT] = dM
         speed = np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
         if not speed <= p.max_speed:
             _fail(status, BOUND if speed > p.max_speed else NONFINITE, i, speed)
         if log:
-            sig[o + S_X:o + S_X + 3] = y[b + X:b + X + 3]
-            sig[o + S_V:o + S_V + 3] = v
+            _put3(sig, o + S_X, _get3(y, b + X))
+            _put3(sig, o + S_V, v)
+            _put3(sig, o + S_FD, f_d)
+            _put3(sig, o + S_FD1, f_d1)
+            _put3(sig, o + S_FC, F)
+            _put3(sig, o + S_FC1, F1)
+            _put3(sig, o + S_FA, F_app)
             sig[o + S_T] = np.sqrt(F_app[0] ** 2 + F_app[1] ** 2 + F_app[2] ** 2)
+            _put3(sig, o + S_ACC, a)
+            _put3(sig, o + S_EUL, Phi)
+            _put3(sig, o + S_EULD, Phi_des)
+            _put3(sig, o + S_EULD1, Phi_des_dot)
+            _put3(sig, o + S_TAU, tau)
             sig[o + S_MH] = y[b + MHAT]
             sig[o + S_MH1] = dM
             for j in range(3):
-                sig[o + S_XI + j] = v[j] - vd[j]
+                sig[o + S_XI + j] = v[j] - v_d[j]
                 sig[o + S_EULE + j] = Phi_des[j] - Phi[j]
                 sig[o + S_FE + j] = f[j] - f_d[j]
-            sig[o + S_PSI] = psi_thesis(euler_to_R(Phi), euler_to_R(Phi_des))
+            _put3(sig, o + S_SQ, sq)
+            _put3(sig, o + S_SQ + 3, sq1)
+            _put3(sig, o + S_SQ + 6, sq2)
+            sig[o + S_PSI] = psi_thesis(euler_to_R(np.array(Phi)), euler_to_R(np.array(Phi_des)))
 
-    a_c = sig[tb + G_AC:tb + G_AC + 3]
-    point_mass_acceleration(f_sum, p.M_c, g, a_c)
-    for j in range(3):
-        dydt[pay + j] = v_c[j]
-        dydt[pay + 3 + j] = a_c[j]
+    a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
+    _put3(dydt, pay, v_c)
+    _put3(dydt, pay + 3, a_c)
     if log:
-        sig[tb + G_XC:tb + G_XC + 3] = x_c
-        sig[tb + G_VC:tb + G_VC + 3] = v_c
+        for k in range(3):
+            _put3(sig, tb + G_VD + 3 * k, (v_d, v_d1, v_d2)[k])
+            _put3(sig, tb + G_SH + 3 * k, (sh, sh1, sh2)[k])
+        _put3(sig, tb + G_XC, x_c)
+        _put3(sig, tb + G_VC, v_c)
+        _put3(sig, tb + G_AC, a_c)
+        _put3(sig, tb + G_FS, (fs0, fs1, fs2))
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
 
 
@@ -304,23 +325,20 @@ def lyapunov(y, p, sig, s):
     n, na, g = p.n, p.na, p.g
     pay = n * na
     share = p.M_c / n
-    vd = sig[n * NS_AGENT + G_VD:n * NS_AGENT + G_VD + 3]
-    f_true = np.empty(3)
-    z_d = np.empty(3)
+    vd = _get3(sig, n * NS_AGENT + G_VD)
     V1 = 0.0
     for i in range(n):
         o = i * NS_AGENT
-        z = sig[o + S_Z:o + S_Z + 3]
-        f_true[:] = sig[o + S_SQ:o + S_SQ + 3]
-        f_true[2] += s * share * g
+        z = _get3(sig, o + S_Z)
+        f_true = (sig[o + S_SQ], sig[o + S_SQ + 1], sig[o + S_SQ + 2] + s * share * g)
         kind, b, q = p.contact_kind, p.contact_b[i], p.contact_p[i]
-        contact.deformation(kind, b, q, f_true, z_d)
+        z_d = contact.deformation(kind, b, q, f_true)
         V1 += contact.potential(kind, b, q, z) - contact.potential(kind, b, q, z_d)
-        V1 -= f_true @ (z - z_d)
-        xi = y[i * na + V:i * na + V + 3] - vd
-        V1 += 0.5 * p.m[i] * (xi @ xi)
-    xi_c = y[pay + 3:pay + 6] - vd
-    V1 += 0.5 * p.M_c * (xi_c @ xi_c)
+        for j in range(3):
+            V1 -= f_true[j] * (z[j] - z_d[j])
+            V1 += 0.5 * p.m[i] * (y[i * na + V + j] - vd[j]) ** 2
+    for j in range(3):
+        V1 += 0.5 * p.M_c * (y[pay + 3 + j] - vd[j]) ** 2
     V2 = 0.0
     if p.law == LAW_ADAPTIVE:
         for i in range(n):

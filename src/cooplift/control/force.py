@@ -7,12 +7,15 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def commanded_force(Gamma, v, v_d, f_d, m, g, out):
-    """Force command F_i = -Gamma_i (x_i' - v^d) + f_i^d + m_i g e3 (3.1), (4.2), (4.22)."""
-    for j in range(3):
-        out[j] = f_d[j] - (Gamma[j, 0] * (v[0] - v_d[0]) + Gamma[j, 1] * (v[1] - v_d[1])
-                           + Gamma[j, 2] * (v[2] - v_d[2]))
-    out[2] += m * g
+def commanded_force(Gamma, v, v_d, f_d, m, g):
+    """Force command F_i = -Gamma_i (x_i' - v^d) + f_i^d + m_i g e3 (3.1), (4.2), (4.22).
+
+    ``Gamma`` is a 3x3 array (or nested tuple); vectors are arrays or tuples; returns a tuple.
+    """
+    e0, e1, e2 = v[0] - v_d[0], v[1] - v_d[1], v[2] - v_d[2]
+    return (f_d[0] - (Gamma[0][0] * e0 + Gamma[0][1] * e1 + Gamma[0][2] * e2),
+            f_d[1] - (Gamma[1][0] * e0 + Gamma[1][1] * e1 + Gamma[1][2] * e2),
+            f_d[2] - (Gamma[2][0] * e0 + Gamma[2][1] * e1 + Gamma[2][2] * e2) + m * g)
 
 
 @njit(cache=True, error_model="numpy")

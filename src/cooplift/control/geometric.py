@@ -248,8 +248,7 @@ def force_derivatives(Gamma, m, g, x_dot, x_ddot, x_dddot, v_d, v_d_dot, v_d_ddo
     :func:`force_rate` in the order of the module docstring.
     Returns ``(F, F_dot, F_ddot)`` in N, N/s, N/s^2.
     """
-    F = np.empty(3)
-    commanded_force(Gamma, x_dot, v_d, f_d, m, g, F)
+    F = np.array(commanded_force(Gamma, x_dot, v_d, f_d, m, g))
     F_dot = force_rate(Gamma, x_ddot, v_d_dot, f_d_dot)
     F_ddot = force_rate(Gamma, x_dddot, v_d_ddot, f_d_ddot)
     return F, F_dot, F_ddot

@@ -8,8 +8,8 @@ which is the linear spring f = k z of (3.17) for p = 1 and the cubic spring f = 
 (2.13) for p = 3. Each law provides the potential, its gradient (the force), its Hessian (the
 stiffness, for the contact-force rate f' = Hess P(z) z') and the inverse of the gradient (the
 deformation z^d that produces a given force, (2.13)). The compiled core dispatches on ``kind``;
-a new law adds a kind constant, a branch in each function below and an entry in :data:`LAWS`
-(docs/extending.md). Vector results are written into ``out`` so the hot path never allocates.
+a new law adds a kind constant, a branch in each function below and an entry in :data:`LAWS`.
+Vectors go in as arrays or tuples and come out as tuples, so the hot path never allocates.
 """
 
 from __future__ import annotations
@@ -35,28 +35,28 @@ def potential(kind, b, p, z):
 
 
 @njit(cache=True, error_model="numpy")
-def force(kind, b, p, z, out):
+def force(kind, b, p, z):
     """Contact force on the payload f = grad P(z) (2.4); (3.17) for p = 1, (2.13) for p = 3."""
     c = b if p == 1.0 else b * _norm(z) ** (p - 1.0)
-    for j in range(3):
-        out[j] = c * z[j]
+    return (c * z[0], c * z[1], c * z[2])
 
 
 @njit(cache=True, error_model="numpy")
-def stiffness(kind, b, p, z, out):
-    """Hessian of the potential, df/dz = b |z|^(p-1) (I + (p-1) z z^T / |z|^2), into (3, 3)."""
+def stiffness(kind, b, p, z):
+    """Hessian of the potential, df/dz = b |z|^(p-1) (I + (p-1) z z^T / |z|^2), (3, 3)."""
     n = _norm(z)
     c = b if p == 1.0 else b * n ** (p - 1.0)
     w = 0.0 if (p == 1.0 or n == 0.0) else (p - 1.0) / (n * n)
+    K = np.empty((3, 3))
     for j in range(3):
         for k in range(3):
-            out[j, k] = c * ((1.0 if j == k else 0.0) + w * z[j] * z[k])
+            K[j, k] = c * ((1.0 if j == k else 0.0) + w * z[j] * z[k])
+    return K
 
 
 @njit(cache=True, error_model="numpy")
-def deformation(kind, b, p, f, out):
+def deformation(kind, b, p, f):
     """The deformation z^d with grad P(z^d) = f, the inverse of :func:`force` (2.13)."""
     n = _norm(f)
     c = 0.0 if n == 0.0 else (n / b) ** (1.0 / p) / n
-    for j in range(3):
-        out[j] = c * f[j]
+    return (c * f[0], c * f[1], c * f[2])

@@ -1,4 +1,5 @@
-"""Quadcopter dynamics: translation (2.8)-(2.9) and Euler-angle attitude (2.14)."""
+"""Quadcopter dynamics: translation (2.8)-(2.9) and Euler-angle attitude (2.14).
+Vectors in as arrays or tuples, out as tuples."""
 
 from __future__ import annotations
 
@@ -7,32 +8,28 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def applied_force(T, Phi, out):
+def applied_force(T, Phi):
     """Rotor force in the inertial frame F_i = T_i R_i(Phi) e3 (2.9), R_i e3 from (2.11)."""
     sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
     st, ct = np.sin(Phi[1]), np.cos(Phi[1])
     sp, cp = np.sin(Phi[2]), np.cos(Phi[2])
-    out[0] = T * (sf * sp + cf * cp * st)
-    out[1] = T * (cf * sp * st - cp * sf)
-    out[2] = T * cf * ct
+    return (T * (sf * sp + cf * cp * st), T * (cf * sp * st - cp * sf), T * cf * ct)
 
 
 @njit(cache=True, error_model="numpy")
-def translational_acceleration(F, f, m, g, out):
+def translational_acceleration(F, f, m, g):
     """Agent acceleration from m_i x_i'' = F_i - f_i - m_i g e3 (2.8)."""
-    for j in range(3):
-        out[j] = (F[j] - f[j]) / m
-    out[2] -= g
+    return ((F[0] - f[0]) / m, (F[1] - f[1]) / m, (F[2] - f[2]) / m - g)
 
 
 @njit(cache=True, error_model="numpy")
-def euler_attitude_acceleration(Phi_dot, tau, J, out):
+def euler_attitude_acceleration(Phi_dot, tau, J):
     """Euler-angle accelerations of (2.14), J = (Ix, Iy, Iz).
 
     The third row is divided by Iz, and its gyroscopic term is (Ix - Iy)/Iz phi' theta'; the
     thesis prints 1/Ix and theta' psi' there (DESIGN.md section 6).
     """
     Ix, Iy, Iz = J[0], J[1], J[2]
-    out[0] = (Iy - Iz) / Ix * Phi_dot[1] * Phi_dot[2] + tau[0] / Ix
-    out[1] = (Iz - Ix) / Iy * Phi_dot[0] * Phi_dot[2] + tau[1] / Iy
-    out[2] = (Ix - Iy) / Iz * Phi_dot[0] * Phi_dot[1] + tau[2] / Iz
+    return ((Iy - Iz) / Ix * Phi_dot[1] * Phi_dot[2] + tau[0] / Ix,
+            (Iz - Ix) / Iy * Phi_dot[0] * Phi_dot[2] + tau[1] / Iy,
+            (Ix - Iy) / Iz * Phi_dot[0] * Phi_dot[1] + tau[2] / Iz)
