@@ -7,10 +7,30 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
-from cooplift.control import geometric as G
+from cooplift.control import geometric
 from cooplift.control.force import commanded_force
 from cooplift.geometry import hat, psi_lee, psi_thesis, vee
 
+class _Arrays:
+    """The geometric module with its tuple results (vec3.py) returned as numpy arrays."""
+
+    MULTI = {"heading", "desired_attitude", "desired_rates", "unit_vector_derivatives",
+             "beta_derivatives", "attitude_errors", "force_derivatives"}
+
+    def __getattr__(self, name):
+        obj = getattr(geometric, name)
+        if not callable(obj):
+            return obj
+        if name in self.MULTI:
+            return lambda *a: tuple(_array(r) for r in obj(*a))
+        return lambda *a: _array(obj(*a))
+
+
+def _array(r):
+    return np.array(r) if isinstance(r, tuple) else r
+
+
+G = _Arrays()
 E3 = np.array([0.0, 0.0, 1.0])
 J = np.diag([0.0820, 0.0845, 0.1377])  # kg m^2, thesis 3.2
 K_R, K_OMEGA, EPS = 1.5, 1.0, 1.0  # gains of 3.2.3

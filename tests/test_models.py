@@ -40,7 +40,7 @@ def test_contact_force_is_the_gradient_and_stiffness_the_hessian(p):
     for _ in range(20):
         z = rng.normal(scale=0.01, size=3)
         f = np.array(contact.force(0, b, p, z))
-        K = contact.stiffness(0, b, p, z)
+        K = np.array(contact.stiffness(0, b, p, z))
         for j in range(3):
             e = np.zeros(3)
             e[j] = h * np.linalg.norm(z)

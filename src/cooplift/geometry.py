@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import vec3 as v3
+
 E3 = np.array([0.0, 0.0, 1.0])
 
 
@@ -168,22 +170,10 @@ def psi_thesis(R, Rd):
     This is twice the error function ``Psi = 0.5 tr(I - Rd^T R)`` of Lee et al.
     (see :func:`psi_lee`); DESIGN.md section 6.
     """
-    return 3.0 - np.trace(Rd.T @ R)
+    return 3.0 - v3.trace(v3.mtm(Rd, R))
 
 
 @njit(cache=True, error_model="numpy")
 def psi_lee(R, Rd):
     """Attitude error function of Lee et al., ``0.5 tr(I - Rd^T R)``, in [0, 2]."""
-    return 0.5 * (3.0 - np.trace(Rd.T @ R))
-
-
-@njit(cache=True, error_model="numpy")
-def so3_error(R, Rd):
-    """Attitude error vector ``e_R = 0.5 vee(Rd^T R - R^T Rd)`` (2.23)."""
-    return 0.5 * vee(Rd.T @ R - R.T @ Rd)
-
-
-@njit(cache=True, error_model="numpy")
-def orthonormalize(R):
-    """Nearest rotation to ``R`` by one Newton-Schulz (polar) step; exact for R near SO(3)."""
-    return 1.5 * R - 0.5 * R @ R.T @ R
+    return 0.5 * (3.0 - v3.trace(v3.mtm(Rd, R)))

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import references, system
 from .control.attitude import PD_CORRECTED, PD_PRINTED
+from .geometry import euler_to_R
 from .models import contact
 
 if sys.version_info >= (3, 11):
@@ -86,6 +87,7 @@ class Simulation(_Model):
     atol: Pos = 1e-10
     gravity: Pos = 9.81
     max_speed: Pos = 100.0          # stop the run if any agent is faster (m/s)
+    seed: Annotated[int, Field(ge=0)] = 0   # seed of every random draw of the run
 
     @model_validator(mode="after")
     def _grid(self):
@@ -105,7 +107,7 @@ class Payload(_Model):
 
 
 class Contact(_Model):
-    law: Literal["linear", "cubic", "power"] = "linear"
+    law: Literal["linear", "cubic", "power", "none"] = "linear"   # none: no contact force
     stiffness: Pos = 2.5e4          # b of f = b |z|^(p-1) z; k of (3.17) (N/m)
     exponent: Optional[Annotated[float, Field(ge=1)]] = None   # p, for law = "power"
 
@@ -176,13 +178,22 @@ class Control(_Model):
 
 
 class Attitude(_Model):
-    loop: Literal["pd", "ideal"] = "pd"
+    loop: Literal["pd", "ideal", "geometric"] = "pd"
+    # PD Euler-angle law (2.16)
     form: Literal["corrected", "printed"] = "corrected"
     length: Pos = 0.1               # L of (2.16), not given by the thesis (m)
     K: Vec3 = [21.93, 21.93, 18.0]  # Table 3.1
     Kp: Vec3 = [4.65, 4.65, 3.76]
     Kd: Vec3 = [0.19, 0.19, 0.15]
     yaw: float = 0.0                # psi_des (rad)
+    # geometric SE(3) law (2.19)-(2.50), gains of 3.2.3
+    k_R: Pos = 1.5
+    k_Omega: Pos = 1.0
+    epsilon: Pos = 1.0
+    thrust: Literal["norm", "projection"] = "norm"   # T = |F| (2.20) or F . R e3 (2.6.1)
+    thrust_clip: bool = False       # T >= 0: rotors cannot pull
+    heading_rate: float = 0.0       # b1d = [cos(w t), sin(w t), 0]; (2.33) has w = pi rad/s
+    feedforward: Literal["exact", "zero"] = "exact"  # Omega_d, Omega_d' of (2.29), (2.31)
 
 
 class AgentDefaults(_Model):
@@ -385,7 +396,8 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     from .graph import laplacian  # noqa: PLC0415
 
     n = sc.n
-    att = {"ideal": system.ATT_IDEAL, "pd": system.ATT_PD}[sc.attitude.loop]
+    att = {"ideal": system.ATT_IDEAL, "pd": system.ATT_PD,
+           "geometric": system.ATT_GEOMETRIC}[sc.attitude.loop]
     na = system.agent_states(att)
     masses = np.array([a.mass or sc.agent.mass for a in sc.agents])
     inertia = np.array([a.inertia or sc.agent.inertia for a in sc.agents], dtype=float)
@@ -415,6 +427,9 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         squeeze=squeeze.reshape(n * kmax, references.ROW), squeeze_rows=kmax,
         shape=_table(sc.control.setpoint_shape), psi_des=np.full(n, att_c.yaw),
         K=tile(att_c.K), Kp=tile(att_c.Kp), Kd=tile(att_c.Kd), pd_length=att_c.length,
+        k_R=att_c.k_R, k_Omega=att_c.k_Omega, eps=att_c.epsilon,
+        thrust_mode=0 if att_c.thrust == "norm" else 1, thrust_clip=int(att_c.thrust_clip),
+        heading_rate=att_c.heading_rate, feedforward=int(att_c.feedforward == "exact"),
         max_speed=sc.simulation.max_speed,
     )
     y0 = np.zeros(system.state_size(p))
@@ -426,6 +441,8 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         y0[b + system.MHAT] = a.mass_estimate
         if att == system.ATT_PD:
             y0[b + system.ATT:b + system.ATT + 3] = a.euler
+        elif att == system.ATT_GEOMETRIC:   # R row by row, then Omega = 0
+            y0[b + system.ATT:b + system.ATT + 9] = euler_to_R(np.array(a.euler)).ravel()
     pay = n * na
     y0[pay:pay + 3] = x_c
     y0[pay + 3:pay + 6] = sc.payload.velocity

@@ -21,6 +21,8 @@ _FAILURES = {
     system.GIMBAL_LOCK: ("euler", "pitch reached gimbal lock (|cos theta| < 1e-3, section 2.3.1)"),
     system.STEP_LIMIT: ("dt", "the adaptive integrator exceeded its step budget (stiff or "
                         "diverging run)"),
+    system.ATTITUDE_UNDEFINED: ("F_cmd", "the desired attitude is undefined: |F| is near zero "
+                                "(value 1) or b1d is parallel to F (value 2), section 2.6.4"),
 }
 
 N_CHUNKS = 50
@@ -73,6 +75,7 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
         t=T, states=Y, signals=split_signals(S, p.n),
         meta={"scenario": sc.model_dump(mode="json"),
               "status": report,
+              "seed": sim.seed,
               "timing": {"wall_s": wall, "compile_s": compile_s, "steps": int(steps),
                          "simulated_s": float(T[-1]), "realtime_factor": float(T[-1]) / wall
                          if wall > 0 else None},

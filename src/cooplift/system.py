@@ -12,7 +12,8 @@ State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
 
     [0:3] x_i   end-effector position (m)          [3:6] x_i' velocity (m/s)
     [6]   M_hat_i payload-mass estimate (kg; constant when the mass is known)
-    [7:]  attitude states: none (ideal actuation), or Phi_i, Phi_i' (Euler PD; rad, rad/s)
+    [7:]  attitude states: none (ideal actuation); Phi_i, Phi_i' (Euler PD; rad, rad/s);
+          or R_i row by row (9) and the body rate Omega_i (rad/s) (geometric, (2.25)-(2.27))
 
 then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)].
 """
@@ -27,15 +28,20 @@ from numba import njit
 from . import references
 from .control.allocation import attitude_rates, force_to_attitude
 from .control.attitude import pd_torque
+from .control import geometric as geo
 from .control.force import commanded_force, mass_estimate_rate
-from .geometry import euler_to_R, gimbal_margin, psi_thesis
+from . import vec3 as v3
+from .geometry import E3, R_to_euler, euler_to_R, gimbal_margin, psi_thesis
 from .models import contact
 from .models.payload import deformation, point_mass_acceleration
 from .models.quadrotor import applied_force, euler_attitude_acceleration, translational_acceleration
 
 # Attitude loops and the number of attitude states each adds to an agent
-ATT_IDEAL, ATT_PD = 0, 1
-ATTITUDE_STATES = (0, 6)
+ATT_IDEAL, ATT_PD, ATT_GEOMETRIC = 0, 1, 2
+ATTITUDE_STATES = (0, 6, 12)
+# Rate (1/s) at which R' = R hat(Omega) - K_ORTHO/2 R (R^T R - I) pulls the integrated R back
+# onto SO(3); the term vanishes on SO(3), so it changes no exact solution (only RK4's drift).
+K_ORTHO = 10.0
 # Force laws
 LAW_KNOWN, LAW_ADAPTIVE = 0, 1
 
@@ -44,7 +50,8 @@ X, V, MHAT, ATT = 0, 3, 6, 7
 PAYLOAD_STATES = 6
 
 # Status codes written by evaluate() and reported by the integrator
-OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT = 0, 1, 2, 3, 4, 5
+OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT, ATTITUDE_UNDEFINED = (
+    0, 1, 2, 3, 4, 5, 6)
 
 
 class Signal(NamedTuple):
@@ -121,7 +128,7 @@ class Params(NamedTuple):
 
     n: int                    # number of agents N
     na: int                   # states per agent
-    attitude: int             # ATT_IDEAL | ATT_PD
+    attitude: int             # ATT_IDEAL | ATT_PD | ATT_GEOMETRIC
     pd_form: int              # PD_CORRECTED | PD_PRINTED
     law: int                  # LAW_KNOWN | LAW_ADAPTIVE
     g: float                  # gravity (m/s^2)
@@ -145,6 +152,13 @@ class Params(NamedTuple):
     Kp: np.ndarray            # (N, 3) PD gains Kp_1..3
     Kd: np.ndarray            # (N, 3) PD gains Kd_1..3
     pd_length: float          # PD law length L (m)
+    k_R: float                # geometric law (2.28) gains k_R, k_Omega, epsilon
+    k_Omega: float
+    eps: float
+    thrust_mode: int          # 0: T = |F| (2.20); 1: T = F . R e3 (2.6.1)
+    thrust_clip: int          # 1: T >= 0 (rotors cannot pull)
+    heading_rate: float       # b1d = [cos(w t), sin(w t), 0], w in rad/s (2.33: w = pi)
+    feedforward: int          # 1: exact Omega_d, Omega_d' (2.29), (2.31); 0: both zero
     max_speed: float          # any speed above this stops the run (m/s)
 
 
@@ -195,6 +209,66 @@ def _mat3(A, i):
             (A[i, 2, 0], A[i, 2, 1], A[i, 2, 2]))
 
 
+@njit(cache=True, error_model="numpy")
+def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
+                     lift, lift1, Gamma, F, f_d1):
+    """Agent i under the geometric SE(3) law (2.19)-(2.50): thrust, exact F' and F'' from the
+    model (the jerk contains the contact-force rate f' = Hess P(z) (x_i' - x_c')), desired
+    attitude, moment (2.28), and the rigid-body attitude dynamics (2.25), (2.27).
+
+    Writes the attitude-state derivatives; returns the applied force, acceleration, F',
+    moment, R, Rd (tuples, rows) and Psi of Fig. 3.13.
+    """
+    n, na, g, m = p.n, p.na, p.g, p.m[i]
+    b = i * na
+    R = (_get3(y, b + ATT), _get3(y, b + ATT + 3), _get3(y, b + ATT + 6))
+    Omega = _get3(y, b + ATT + 9)
+    T = geo.thrust(F, R, p.thrust_mode, p.thrust_clip)
+    b3 = v3.col(R, 2)
+    F_app = v3.scale(T, b3)
+    a = translational_acceleration(F_app, f, m, g)
+    F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
+    T1 = geo.thrust_rate(F, F1, R, Omega, p.thrust_mode, p.thrust_clip)
+    # Contact-force rate f' = Hess P(z) z' with z' = x_i' - x_c' (3.14), and the agent's jerk
+    # (T' R e3 + T R hat(Omega) e3 - f') / m.
+    K = contact.stiffness(p.contact_kind, p.contact_b[i], p.contact_p[i],
+                          _get3(sig, i * NS_AGENT + S_Z))
+    df = v3.mv(K, v3.sub(v, v_c))
+    jerk = v3.lin3(T1 / m, b3, T / m, v3.mv(R, v3.cross(Omega, E3)), -1.0 / m, df)
+    # Second derivative of the setpoint: squeeze, plus (s lift) differentiated twice; with an
+    # adaptive estimate the lift's second derivative is g times that of M_hat.
+    lift2 = 0.0
+    if p.law == LAW_ADAPTIVE:
+        consensus = 0.0
+        for j in range(n):
+            consensus += p.laplacian[i, j] * sig[j * NS_AGENT + S_MH1]
+        lift2 = g * p.est_gain[i] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
+    f_d2 = (sq2[0], sq2[1], sq2[2] + sh2[0] * lift + 2.0 * sh1[0] * lift1 + sh[0] * lift2)
+    F2 = commanded_force(Gamma, jerk, v_d2, f_d2, 0.0, g)
+    b1, b1_1, b1_2 = geo.heading(t, p.heading_rate)
+    Rd, Rd1, Rd2, st = geo.desired_attitude(F, F1, F2, b1, b1_1, b1_2)
+    if st != 0:
+        _fail(status, ATTITUDE_UNDEFINED, i, st)
+    Om_d, Om_d1 = geo.desired_rates(Rd, Rd1, Rd2)
+    if p.feedforward == 0:   # the shortcut Omega_d = Omega_d' = 0
+        Om_d, Om_d1 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    Jd = _row3(p.J, i)
+    J = ((Jd[0], 0.0, 0.0), (0.0, Jd[1], 0.0), (0.0, 0.0, Jd[2]))
+    M = geo.geometric_moment(R, Omega, Rd, Om_d, Om_d1, J, p.k_R, p.k_Omega, p.eps)
+    # Rigid-body attitude (2.25), (2.27), with R pulled back onto SO(3) at rate K_ORTHO.
+    RH = v3.mm(R, v3.hat(Omega))
+    RtR = v3.mtm(R, R)
+    drift = v3.mm(R, ((RtR[0][0] - 1.0, RtR[0][1], RtR[0][2]),
+                      (RtR[1][0], RtR[1][1] - 1.0, RtR[1][2]),
+                      (RtR[2][0], RtR[2][1], RtR[2][2] - 1.0)))
+    for r in range(3):
+        _put3(dydt, b + ATT + 3 * r, v3.lin(1.0, RH[r], -0.5 * K_ORTHO, drift[r]))
+    gyro = v3.cross(Omega, v3.mv(J, Omega))
+    _put3(dydt, b + ATT + 9, ((M[0] - gyro[0]) / Jd[0], (M[1] - gyro[1]) / Jd[1],
+                              (M[2] - gyro[2]) / Jd[2]))
+    return F_app, a, F1, M, R, Rd, psi_thesis(R, Rd)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def evaluate(t, y, p, dydt, sig, status, log):
     """State derivative ``dydt`` and signal row ``sig`` of the closed loop at time ``t``.
@@ -215,24 +289,29 @@ def evaluate(t, y, p, dydt, sig, status, log):
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
-        o = i * NS_AGENT
-        z = deformation(_get3(y, i * na + X), x_c, _row3(p.r, i))
+        b, o = i * na, i * NS_AGENT
+        z = deformation(_get3(y, b + X), x_c, _row3(p.r, i))
         f = contact.force(p.contact_kind, p.contact_b[i], p.contact_p[i], z)
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
         fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
-
-    for i in range(n):
-        b, o = i * na, i * NS_AGENT
-        v = _get3(y, b + V)
-        f = _get3(sig, o + S_F)
-        # Payload-mass estimate (4.1)/(4.16) and the lift it asks for, (3.2) or (4.3).
+        # Payload-mass estimate (4.1)/(4.16); every agent's rate, for the consensus term of
+        # the geometric law's second setpoint derivative.
         dM = 0.0
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
                 consensus += p.laplacian[i, j] * y[j * na + MHAT]
-            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, v[2] - v_d[2], consensus)
+            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, y[b + V + 2] - v_d[2], consensus)
+        sig[o + S_MH1] = dM
+
+    for i in range(n):
+        b, o = i * na, i * NS_AGENT
+        v = _get3(y, b + V)
+        f = _get3(sig, o + S_F)
+        # The lift the force law asks for, (3.2) or (4.3).
+        dM = sig[o + S_MH1]
+        if p.law == LAW_ADAPTIVE:
             lift, lift1 = y[b + MHAT] * g, dM * g
         else:
             lift, lift1 = share * g, 0.0
@@ -244,6 +323,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
         F = commanded_force(Gamma, v, v_d, f_d, p.m[i], g)
         T, phi_d, theta_d, ok = force_to_attitude(F, p.psi_des[i])
         Phi_des = (phi_d, theta_d, p.psi_des[i])
+        psi_att = 0.0
         if p.attitude == ATT_IDEAL:
             F_app = F
             Phi = Phi_des
@@ -251,6 +331,15 @@ def evaluate(t, y, p, dydt, sig, status, log):
             tau = (0.0, 0.0, 0.0)
             F1 = (0.0, 0.0, 0.0)
             a = translational_acceleration(F_app, f, p.m[i], g)
+        elif p.attitude == ATT_GEOMETRIC:
+            F_app, a, F1, tau, R, Rd, psi_att = _geometric_agent(
+                t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
+                lift, lift1, Gamma, F, f_d1)
+            Phi_des_dot = (np.nan, np.nan, np.nan)
+            Phi = (0.0, 0.0, 0.0)
+            if log:   # Euler angles of R and Rd, for the logs only (Fig. 3.14)
+                e, ed = R_to_euler(v3.to_array(R)), R_to_euler(v3.to_array(Rd))
+                Phi, Phi_des = (e[0], e[1], e[2]), (ed[0], ed[1], ed[2])
         else:
             if not ok:
                 _fail(status, FZ_NONPOSITIVE, i, F[2])
@@ -299,7 +388,11 @@ def evaluate(t, y, p, dydt, sig, status, log):
             _put3(sig, o + S_SQ, sq)
             _put3(sig, o + S_SQ + 3, sq1)
             _put3(sig, o + S_SQ + 6, sq2)
-            sig[o + S_PSI] = psi_thesis(euler_to_R(np.array(Phi)), euler_to_R(np.array(Phi_des)))
+            if p.attitude == ATT_GEOMETRIC:
+                sig[o + S_PSI] = psi_att
+            else:
+                sig[o + S_PSI] = psi_thesis(euler_to_R(np.array(Phi)),
+                                            euler_to_R(np.array(Phi_des)))
 
     a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
     _put3(dydt, pay, v_c)

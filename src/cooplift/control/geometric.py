@@ -23,8 +23,9 @@ quotient-rule lines of (2.48)-(2.49) are replaced by their (correct) final lines
 the same formula for b3 = F/|F| and b2 = beta/|beta| (see :func:`unit_vector_derivatives`).
 Derivations and measured numbers: docs/geometric.md.
 
-All functions are compiled with numba, take and return float64 arrays, and take integer
-flags, so a compiled closed-loop right-hand side can call them.
+All functions are compiled with numba and take integer flags; vectors and matrices go in as
+arrays or tuples and come out as tuples (vec3.py: a matrix is a tuple of rows), so the
+closed-loop right-hand side allocates nothing on this path.
 """
 
 from __future__ import annotations
@@ -32,8 +33,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cooplift import vec3 as v3
 from cooplift.control.force import commanded_force
-from cooplift.geometry import E3, cross, hat, so3_error, vee
 
 # Status bits of desired_attitude. A nonzero status means Rd was built from a fallback and
 # its derivatives are those of the fallback, so the caller must report it.
@@ -45,8 +46,12 @@ STATUS_HEADING_PARALLEL = 2  # b1d within BETA_MIN of b3d: another heading axis 
 F_MIN = 1e-6  # N
 BETA_MIN = 1e-6  # sine of the angle between b1d and b3d
 
+_jit = njit(cache=True, error_model="numpy")
+_ZERO = (0.0, 0.0, 0.0)
+_E3 = (0.0, 0.0, 1.0)
 
-@njit(cache=True, error_model="numpy")
+
+@_jit
 def heading(t, omega_b1):
     """Desired heading b1d(t) = [cos(w t), sin(w t), 0] and two derivatives (2.33), (2.42).
 
@@ -55,13 +60,11 @@ def heading(t, omega_b1):
     """
     c = np.cos(omega_b1 * t)
     s = np.sin(omega_b1 * t)
-    b1 = np.array([c, s, 0.0])
-    b1_dot = omega_b1 * np.array([-s, c, 0.0])
-    b1_ddot = -omega_b1 * omega_b1 * b1
-    return b1, b1_dot, b1_ddot
+    w = omega_b1
+    return (c, s, 0.0), (-w * s, w * c, 0.0), (-w * w * c, -w * w * s, 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def unit_vector_derivatives(v, v_dot, v_ddot):
     """u = v/|v| and its first two time derivatives (2.41), (2.45), (2.48), (2.49).
 
@@ -71,28 +74,36 @@ def unit_vector_derivatives(v, v_dot, v_ddot):
     u'' = v''/|v| - (2 v'(v.v') + v(v'.v') + v(v.v''))/|v|^3 + 3 v (v.v')^2/|v|^5
     (the final lines of (2.48)-(2.49); their quotient-rule lines have typos). Needs |v| > 0.
     """
-    n = np.sqrt(v @ v)
-    vv1 = v @ v_dot
-    v1v1 = v_dot @ v_dot
-    vv2 = v @ v_ddot
-    u = v / n
-    u_dot = v_dot / n - v * vv1 / n**3
-    u_ddot = (v_ddot / n
-              - (2.0 * v_dot * vv1 + v * v1v1 + v * vv2) / n**3
-              + 3.0 * v * vv1 * vv1 / n**5)
+    n = v3.norm(v)
+    vv1 = v3.dot(v, v_dot)
+    v1v1 = v3.dot(v_dot, v_dot)
+    vv2 = v3.dot(v, v_ddot)
+    u = v3.scale(1.0 / n, v)
+    u_dot = v3.lin(1.0 / n, v_dot, -vv1 / n**3, v)
+    u_ddot = v3.lin3(1.0 / n, v_ddot, -2.0 * vv1 / n**3, v_dot,
+                     -(v1v1 + vv2) / n**3 + 3.0 * vv1 * vv1 / n**5, v)
     return u, u_dot, u_ddot
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def beta_derivatives(b3, b3_dot, b3_ddot, b1, b1_dot, b1_ddot):
     """beta = b3d x b1d and its first two time derivatives (2.36)-(2.38)."""
-    beta = cross(b3, b1)
-    beta_dot = cross(b3_dot, b1) + cross(b3, b1_dot)
-    beta_ddot = cross(b3_ddot, b1) + 2.0 * cross(b3_dot, b1_dot) + cross(b3, b1_ddot)
+    beta = v3.cross(b3, b1)
+    beta_dot = v3.add(v3.cross(b3_dot, b1), v3.cross(b3, b1_dot))
+    beta_ddot = v3.lin3(1.0, v3.cross(b3_ddot, b1), 2.0, v3.cross(b3_dot, b1_dot),
+                        1.0, v3.cross(b3, b1_ddot))
     return beta, beta_dot, beta_ddot
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
+def _least_aligned_axis(b3):
+    a0, a1, a2 = abs(b3[0]), abs(b3[1]), abs(b3[2])
+    if a0 <= a1 and a0 <= a2:
+        return (1.0, 0.0, 0.0)
+    return (0.0, 1.0, 0.0) if a1 <= a2 else (0.0, 0.0, 1.0)
+
+
+@_jit
 def desired_attitude(F, F_dot, F_ddot, b1, b1_dot, b1_ddot):
     """Desired attitude Rd = [b2d x b3d, b2d, b3d] and its exact Rd', Rd'' (2.21), (2.32)-(2.50).
 
@@ -108,42 +119,29 @@ def desired_attitude(F, F_dot, F_ddot, b1, b1_dot, b1_ddot):
     reports a nonzero status as a failure of the commanded force or heading.
     """
     status = STATUS_OK
-    if np.sqrt(F @ F) < F_MIN:
-        b3 = E3.copy()
-        b3_dot = np.zeros(3)
-        b3_ddot = np.zeros(3)
+    if v3.norm(F) < F_MIN:
+        b3, b3_dot, b3_ddot = _E3, _ZERO, _ZERO
         status |= STATUS_SMALL_FORCE
     else:
         b3, b3_dot, b3_ddot = unit_vector_derivatives(F, F_dot, F_ddot)
 
     beta, beta_dot, beta_ddot = beta_derivatives(b3, b3_dot, b3_ddot, b1, b1_dot, b1_ddot)
-    if np.sqrt(beta @ beta) <= BETA_MIN * np.sqrt(b1 @ b1):
+    if v3.norm(beta) <= BETA_MIN * v3.norm(b1):
         # The inertial axis with the smallest |b3d component| is at least 54.7 degrees
         # from b3d, so the fallback beta is far from singular.
-        c = np.zeros(3)
-        c[np.argmin(np.abs(b3))] = 1.0
-        zero = np.zeros(3)
-        beta, beta_dot, beta_ddot = beta_derivatives(b3, b3_dot, b3_ddot, c, zero, zero)
+        beta, beta_dot, beta_ddot = beta_derivatives(b3, b3_dot, b3_ddot,
+                                                     _least_aligned_axis(b3), _ZERO, _ZERO)
         status |= STATUS_HEADING_PARALLEL
 
     b2, b2_dot, b2_ddot = unit_vector_derivatives(beta, beta_dot, beta_ddot)
-
-    Rd = np.empty((3, 3))
-    Rd_dot = np.empty((3, 3))
-    Rd_ddot = np.empty((3, 3))
-    Rd[:, 0] = cross(b2, b3)
-    Rd[:, 1] = b2
-    Rd[:, 2] = b3
-    Rd_dot[:, 0] = cross(b2_dot, b3) + cross(b2, b3_dot)
-    Rd_dot[:, 1] = b2_dot
-    Rd_dot[:, 2] = b3_dot
-    Rd_ddot[:, 0] = cross(b2_ddot, b3) + 2.0 * cross(b2_dot, b3_dot) + cross(b2, b3_ddot)
-    Rd_ddot[:, 1] = b2_ddot
-    Rd_ddot[:, 2] = b3_ddot
+    Rd = v3.from_cols(v3.cross(b2, b3), b2, b3)
+    Rd_dot = v3.from_cols(v3.add(v3.cross(b2_dot, b3), v3.cross(b2, b3_dot)), b2_dot, b3_dot)
+    Rd_ddot = v3.from_cols(v3.lin3(1.0, v3.cross(b2_ddot, b3), 2.0, v3.cross(b2_dot, b3_dot),
+                                   1.0, v3.cross(b2, b3_ddot)), b2_ddot, b3_ddot)
     return Rd, Rd_dot, Rd_ddot, status
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def desired_rates(Rd, Rd_dot, Rd_ddot):
     """Desired body rate and its derivative (2.29), (2.31).
 
@@ -152,15 +150,13 @@ def desired_rates(Rd, Rd_dot, Rd_ddot):
     Both matrices are skew in exact arithmetic; their skew parts are taken so that rounding
     in Rd' and Rd'' does not leak into the vee map. Returns ``(Omega_d, Omega_d_dot)``.
     """
-    A = Rd.T @ Rd_dot
-    Omega_d = vee(0.5 * (A - A.T))
-    W = hat(Omega_d)
-    B = Rd.T @ Rd_ddot - W @ W
-    Omega_d_dot = vee(0.5 * (B - B.T))
+    Omega_d = v3.vee_skew(v3.mtm(Rd, Rd_dot))
+    W = v3.hat(Omega_d)
+    Omega_d_dot = v3.vee_skew(v3.msub(v3.mtm(Rd, Rd_ddot), v3.mm(W, W)))
     return Omega_d, Omega_d_dot
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def attitude_errors(R, Omega, Rd, Omega_d):
     """Attitude and rate errors (2.23).
 
@@ -168,12 +164,12 @@ def attitude_errors(R, Omega, Rd, Omega_d):
 
     Returns ``(e_R, e_Omega)``; rad-like (dimensionless) and rad/s.
     """
-    e_R = so3_error(R, Rd)
-    e_Omega = Omega - R.T @ (Rd @ Omega_d)
+    e_R = v3.vee_skew(v3.mtm(Rd, R))
+    e_Omega = v3.sub(Omega, v3.mtv(R, v3.mv(Rd, Omega_d)))
     return e_R, e_Omega
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def geometric_moment(R, Omega, Rd, Omega_d, Omega_d_dot, J, k_R, k_Omega, eps):
     """Moment of the geometric attitude law (2.28), in N m, body frame.
 
@@ -182,12 +178,14 @@ def geometric_moment(R, Omega, Rd, Omega_d, Omega_d_dot, J, k_R, k_Omega, eps):
     with e_R, e_Omega of (2.23); ``J`` is the 3x3 inertia matrix in kg m^2.
     """
     e_R, e_Omega = attitude_errors(R, Omega, Rd, Omega_d)
-    RtRd = R.T @ Rd
-    return (-k_R / eps**2 * e_R - k_Omega / eps * e_Omega + cross(Omega, J @ Omega)
-            - J @ (cross(Omega, RtRd @ Omega_d) - RtRd @ Omega_d_dot))
+    RtRd = v3.mtm(R, Rd)
+    ff = v3.mv(J, v3.sub(v3.cross(Omega, v3.mv(RtRd, Omega_d)), v3.mv(RtRd, Omega_d_dot)))
+    M = v3.lin3(-k_R / eps**2, e_R, -k_Omega / eps, e_Omega, 1.0,
+                v3.cross(Omega, v3.mv(J, Omega)))
+    return v3.sub(M, ff)
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def thrust(F, R, mode, clip):
     """Collective thrust T in N from the commanded force F.
 
@@ -196,16 +194,13 @@ def thrust(F, R, mode, clip):
     6). With ``clip`` nonzero a negative T becomes 0, because rotors cannot pull. Pass both
     flags as ints, so that one compiled specialization serves every caller.
     """
-    if mode == 0:
-        T = np.sqrt(F @ F)
-    else:
-        T = F @ (R @ E3)
+    T = v3.norm(F) if mode == 0 else v3.dot(F, v3.col(R, 2))
     if clip != 0 and T < 0.0:
         T = 0.0
     return T
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def thrust_rate(F, F_dot, R, Omega, mode, clip):
     """Time derivative T' in N/s of :func:`thrust`, along R' = R hat(Omega) (2.25).
 
@@ -215,19 +210,19 @@ def thrust_rate(F, F_dot, R, Omega, mode, clip):
     so there is no algebraic loop (docs/geometric.md).
     """
     if mode == 0:
-        n = np.sqrt(F @ F)
+        n = v3.norm(F)
         T = n
-        T_dot = F @ F_dot / n if n > 0.0 else 0.0
+        T_dot = v3.dot(F, F_dot) / n if n > 0.0 else 0.0
     else:
-        b3 = R @ E3
-        T = F @ b3
-        T_dot = F_dot @ b3 + F @ (R @ cross(Omega, E3))
+        b3 = v3.col(R, 2)
+        T = v3.dot(F, b3)
+        T_dot = v3.dot(F_dot, b3) + v3.dot(F, v3.mv(R, v3.cross(Omega, _E3)))
     if clip != 0 and T < 0.0:
         T_dot = 0.0
     return T_dot
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def force_rate(Gamma, x_dk1, v_d_dk, f_d_dk):
     """k-th time derivative, k >= 1, of (2.19): F^(k) = -Gamma (x^(k+1) - v_d^(k)) + f_d^(k).
 
@@ -235,10 +230,10 @@ def force_rate(Gamma, x_dk1, v_d_dk, f_d_dk):
     k = 2: pass its jerk x''' = (T' R e3 + T R hat(Omega) e3 - f')/m, v_d'', f_d'', where f'
     is the contact-force rate Hessian(P)(z)(x' - x_c') (it carries the spring rate k).
     """
-    return -Gamma @ (x_dk1 - v_d_dk) + f_d_dk
+    return v3.sub(f_d_dk, v3.mv(Gamma, v3.sub(x_dk1, v_d_dk)))
 
 
-@njit(cache=True, error_model="numpy")
+@_jit
 def force_derivatives(Gamma, m, g, x_dot, x_ddot, x_dddot, v_d, v_d_dot, v_d_ddot,
                       f_d, f_d_dot, f_d_ddot):
     """F (2.19), F' and F'' at once, for when x'' and x''' are already known (e.g. logging).
@@ -248,7 +243,7 @@ def force_derivatives(Gamma, m, g, x_dot, x_ddot, x_dddot, v_d, v_d_dot, v_d_ddo
     :func:`force_rate` in the order of the module docstring.
     Returns ``(F, F_dot, F_ddot)`` in N, N/s, N/s^2.
     """
-    F = np.array(commanded_force(Gamma, x_dot, v_d, f_d, m, g))
+    F = commanded_force(Gamma, x_dot, v_d, f_d, m, g)
     F_dot = force_rate(Gamma, x_ddot, v_d_dot, f_d_dot)
     F_ddot = force_rate(Gamma, x_dddot, v_d_ddot, f_d_ddot)
     return F, F_dot, F_ddot

@@ -17,10 +17,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-POWER = 0
+POWER, NONE = 0, 1
 
-#: Named laws: name -> (kind, exponent p); ``None`` means the scenario gives p.
-LAWS = {"linear": (POWER, 1.0), "cubic": (POWER, 3.0), "power": (POWER, None)}
+#: Named laws: name -> (kind, exponent p); ``None`` means the scenario gives p. "none" is no
+#: contact at all (f = 0), for a quadcopter flying free of the payload.
+LAWS = {"linear": (POWER, 1.0), "cubic": (POWER, 3.0), "power": (POWER, None),
+        "none": (NONE, 1.0)}
 
 
 @njit(cache=True, error_model="numpy")
@@ -31,32 +33,34 @@ def _norm(z):
 @njit(cache=True, error_model="numpy")
 def potential(kind, b, p, z):
     """Contact potential P(z) >= 0 with P(0) = 0 (2.4)-(2.6)."""
+    if kind == NONE:
+        return 0.0
     return b * _norm(z) ** (p + 1.0) / (p + 1.0)
 
 
 @njit(cache=True, error_model="numpy")
 def force(kind, b, p, z):
     """Contact force on the payload f = grad P(z) (2.4); (3.17) for p = 1, (2.13) for p = 3."""
+    if kind == NONE:
+        return (0.0, 0.0, 0.0)
     c = b if p == 1.0 else b * _norm(z) ** (p - 1.0)
     return (c * z[0], c * z[1], c * z[2])
 
 
 @njit(cache=True, error_model="numpy")
 def stiffness(kind, b, p, z):
-    """Hessian of the potential, df/dz = b |z|^(p-1) (I + (p-1) z z^T / |z|^2), (3, 3)."""
+    """Hessian of the potential, df/dz = b |z|^(p-1) (I + (p-1) z z^T / |z|^2), as rows."""
     n = _norm(z)
-    c = b if p == 1.0 else b * n ** (p - 1.0)
+    c = 0.0 if kind == NONE else (b if p == 1.0 else b * n ** (p - 1.0))
     w = 0.0 if (p == 1.0 or n == 0.0) else (p - 1.0) / (n * n)
-    K = np.empty((3, 3))
-    for j in range(3):
-        for k in range(3):
-            K[j, k] = c * ((1.0 if j == k else 0.0) + w * z[j] * z[k])
-    return K
+    return ((c * (1.0 + w * z[0] * z[0]), c * w * z[0] * z[1], c * w * z[0] * z[2]),
+            (c * w * z[1] * z[0], c * (1.0 + w * z[1] * z[1]), c * w * z[1] * z[2]),
+            (c * w * z[2] * z[0], c * w * z[2] * z[1], c * (1.0 + w * z[2] * z[2])))
 
 
 @njit(cache=True, error_model="numpy")
 def deformation(kind, b, p, f):
     """The deformation z^d with grad P(z^d) = f, the inverse of :func:`force` (2.13)."""
     n = _norm(f)
-    c = 0.0 if n == 0.0 else (n / b) ** (1.0 / p) / n
+    c = 0.0 if (n == 0.0 or kind == NONE) else (n / b) ** (1.0 / p) / n
     return (c * f[0], c * f[1], c * f[2])
