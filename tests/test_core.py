@@ -43,6 +43,24 @@ def test_integrators_agree_with_dop853(reference_322, method):
         assert rel < 1e-6, (name, rel)
 
 
+def test_whole_run_agrees_with_dop853_through_the_transient():
+    """Final values hide a too-coarse step (RK4 damps the ~40 Hz agent-payload spring modes:
+    at 5 ms the transient contact forces are off by 1.4 N while the final state agrees to
+    1e-7). Measured over the first 3 s: 0.065 N at 2 ms, 0.004 N at 1 ms."""
+    sc = cl.variant(cl.load_scenario("thesis/3.2.2"), {"simulation.t_final": 3.0})
+    p, y0 = build(sc)
+    t = np.arange(0.0, 3.0 + 1e-9, 0.01)
+    sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, 3.0), y0, method="DOP853",
+                    rtol=1e-10, atol=1e-12, t_eval=t)
+    ref = split_signals(integrate.signals(t, sol.y.T.copy(), t.size, system.signal_size(p), p),
+                        p.n)
+    for dt, tol in ((sc.simulation.dt, 0.1), (1e-3, 0.01)):
+        T, Y, rows, _ = integrate.rk4(y0, 0.0, dt, t.size, int(round(0.01 / dt)), p)
+        got = split_signals(integrate.signals(T, Y, rows, system.signal_size(p), p), p.n)
+        assert np.abs(got["f"] - ref["f"]).max() < tol, dt
+        assert np.abs(got["v"] - ref["v"]).max() < tol / 100, dt
+
+
 def test_lyapunov_function_never_increases_with_ideal_actuation():
     sc = constant_setpoints(cl.variant(cl.load_scenario("thesis/3.2.2"),
                                        {"attitude.loop": "ideal", "simulation.dt": 0.0005,

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .system import NONFINITE, OK, STEP_LIMIT, evaluate, signal_size
+from .system import NONFINITE, OK, STEP_LIMIT, evaluate, project, signal_size
 
 
 def rhs(t, y, p):
@@ -72,6 +72,7 @@ def rk4(y0, t0, dt, n_out, stride, p):
             for j in range(m):
                 y_new[j] = y[j] + dt * (_RK4_B[0] * K[0, j] + _RK4_B[1] * K[1, j]
                                         + _RK4_B[2] * K[2, j] + _RK4_B[3] * K[3, j])
+            project(y_new, p)
             if not _check(y_new, status):
                 status[3] = t
                 return T, Y, k, status
@@ -139,6 +140,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
             e = np.sqrt(np.mean((err / scale) ** 2))
             steps += 1
             if e <= 1.0 and np.isfinite(e):
+                project(y_new, p)
                 if not _check(y_new, status):
                     status[3] = t
                     return t_out, Y, k, status, steps

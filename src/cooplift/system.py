@@ -39,9 +39,6 @@ from .models.quadrotor import applied_force, euler_attitude_acceleration, transl
 # Attitude loops and the number of attitude states each adds to an agent
 ATT_IDEAL, ATT_PD, ATT_GEOMETRIC = 0, 1, 2
 ATTITUDE_STATES = (0, 6, 12)
-# Rate (1/s) at which R' = R hat(Omega) - K_ORTHO/2 R (R^T R - I) pulls the integrated R back
-# onto SO(3); the term vanishes on SO(3), so it changes no exact solution (only RK4's drift).
-K_ORTHO = 10.0
 # Force laws
 LAW_KNOWN, LAW_ADAPTIVE = 0, 1
 
@@ -85,6 +82,11 @@ AGENT_SIGNALS = (
     Signal("xi", "m/s", 3, "velocity error xi_i = x_i' - v^d (3.9)"),
     Signal("f_error", "N", 3, "contact-force error f_i - f_i^d"),
     Signal("psi_att", "1", 1, "attitude error 0.5 ||R_i - R_i^d||^2 (Fig. 3.13)"),
+    Signal("R", "1", 9, "attitude R_i (body to inertial), rows"),
+    Signal("R_des", "1", 9, "desired attitude R_i^d, rows (2.32)"),
+    Signal("R_des_rate", "1/s", 9, "its time derivative (2.40), rows; geometric loop only"),
+    Signal("R_des_accel", "1/s^2", 9, "its second derivative (2.47), rows; geometric only"),
+    Signal("Omega_des", "rad/s", 3, "desired body rate Omega_i^d (2.29); geometric loop only"),
     Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
 )
 #: Team-wide signals.
@@ -119,6 +121,8 @@ S_X, S_V, S_Z, S_F, S_FD, S_FD1, S_FC, S_FC1, S_FA, S_T, S_ACC = (
 S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_FE, S_PSI, S_SQ = (
     AGENT_OFFSET[k] for k in ("euler", "euler_des", "euler_des_rate", "euler_error", "torque",
                               "M_hat", "M_hat_rate", "xi", "f_error", "psi_att", "squeeze"))
+S_R, S_RD, S_RD1, S_RD2, S_OMD = (
+    AGENT_OFFSET[k] for k in ("R", "R_des", "R_des_rate", "R_des_accel", "Omega_des"))
 G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
 
@@ -204,6 +208,12 @@ def _row3(A, i):
 
 
 @njit(cache=True, error_model="numpy")
+def _rows(A):
+    """A 3x3 array as a tuple of rows."""
+    return (_row3(A, 0), _row3(A, 1), _row3(A, 2))
+
+
+@njit(cache=True, error_model="numpy")
 def _mat3(A, i):
     return ((A[i, 0, 0], A[i, 0, 1], A[i, 0, 2]), (A[i, 1, 0], A[i, 1, 1], A[i, 1, 2]),
             (A[i, 2, 0], A[i, 2, 1], A[i, 2, 2]))
@@ -217,7 +227,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     attitude, moment (2.28), and the rigid-body attitude dynamics (2.25), (2.27).
 
     Writes the attitude-state derivatives; returns the applied force, acceleration, F',
-    moment, R, Rd (tuples, rows) and Psi of Fig. 3.13.
+    moment, R, Rd, Rd', Rd'' (tuples, rows) and Omega_d.
     """
     n, na, g, m = p.n, p.na, p.g, p.m[i]
     b = i * na
@@ -255,18 +265,14 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     Jd = _row3(p.J, i)
     J = ((Jd[0], 0.0, 0.0), (0.0, Jd[1], 0.0), (0.0, 0.0, Jd[2]))
     M = geo.geometric_moment(R, Omega, Rd, Om_d, Om_d1, J, p.k_R, p.k_Omega, p.eps)
-    # Rigid-body attitude (2.25), (2.27), with R pulled back onto SO(3) at rate K_ORTHO.
+    # Rigid-body attitude (2.25), (2.27); project() keeps R on SO(3) between steps.
     RH = v3.mm(R, v3.hat(Omega))
-    RtR = v3.mtm(R, R)
-    drift = v3.mm(R, ((RtR[0][0] - 1.0, RtR[0][1], RtR[0][2]),
-                      (RtR[1][0], RtR[1][1] - 1.0, RtR[1][2]),
-                      (RtR[2][0], RtR[2][1], RtR[2][2] - 1.0)))
     for r in range(3):
-        _put3(dydt, b + ATT + 3 * r, v3.lin(1.0, RH[r], -0.5 * K_ORTHO, drift[r]))
+        _put3(dydt, b + ATT + 3 * r, RH[r])
     gyro = v3.cross(Omega, v3.mv(J, Omega))
     _put3(dydt, b + ATT + 9, ((M[0] - gyro[0]) / Jd[0], (M[1] - gyro[1]) / Jd[1],
                               (M[2] - gyro[2]) / Jd[2]))
-    return F_app, a, F1, M, R, Rd, psi_thesis(R, Rd)
+    return F_app, a, F1, M, R, Rd, Rd1, Rd2, Om_d
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -323,7 +329,6 @@ def evaluate(t, y, p, dydt, sig, status, log):
         F = commanded_force(Gamma, v, v_d, f_d, p.m[i], g)
         T, phi_d, theta_d, ok = force_to_attitude(F, p.psi_des[i])
         Phi_des = (phi_d, theta_d, p.psi_des[i])
-        psi_att = 0.0
         if p.attitude == ATT_IDEAL:
             F_app = F
             Phi = Phi_des
@@ -332,7 +337,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             F1 = (0.0, 0.0, 0.0)
             a = translational_acceleration(F_app, f, p.m[i], g)
         elif p.attitude == ATT_GEOMETRIC:
-            F_app, a, F1, tau, R, Rd, psi_att = _geometric_agent(
+            F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d = _geometric_agent(
                 t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
                 lift, lift1, Gamma, F, f_d1)
             Phi_des_dot = (np.nan, np.nan, np.nan)
@@ -340,6 +345,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
             if log:   # Euler angles of R and Rd, for the logs only (Fig. 3.14)
                 e, ed = R_to_euler(v3.to_array(R)), R_to_euler(v3.to_array(Rd))
                 Phi, Phi_des = (e[0], e[1], e[2]), (ed[0], ed[1], ed[2])
+                for r in range(3):
+                    _put3(sig, o + S_RD1 + 3 * r, Rd1[r])
+                    _put3(sig, o + S_RD2 + 3 * r, Rd2[r])
+                _put3(sig, o + S_OMD, Om_d)
         else:
             if not ok:
                 _fail(status, FZ_NONPOSITIVE, i, F[2])
@@ -388,11 +397,16 @@ def evaluate(t, y, p, dydt, sig, status, log):
             _put3(sig, o + S_SQ, sq)
             _put3(sig, o + S_SQ + 3, sq1)
             _put3(sig, o + S_SQ + 6, sq2)
-            if p.attitude == ATT_GEOMETRIC:
-                sig[o + S_PSI] = psi_att
-            else:
-                sig[o + S_PSI] = psi_thesis(euler_to_R(np.array(Phi)),
-                                            euler_to_R(np.array(Phi_des)))
+            if p.attitude != ATT_GEOMETRIC:
+                R, Rd = _rows(euler_to_R(np.array(Phi))), _rows(euler_to_R(np.array(Phi_des)))
+                for j in range(9):
+                    sig[o + S_RD1 + j] = np.nan
+                    sig[o + S_RD2 + j] = np.nan
+                _put3(sig, o + S_OMD, (np.nan, np.nan, np.nan))
+            for r in range(3):
+                _put3(sig, o + S_R + 3 * r, R[r])
+                _put3(sig, o + S_RD + 3 * r, Rd[r])
+            sig[o + S_PSI] = psi_thesis(R, Rd)
 
     a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
     _put3(dydt, pay, v_c)
@@ -406,6 +420,28 @@ def evaluate(t, y, p, dydt, sig, status, log):
         _put3(sig, tb + G_AC, a_c)
         _put3(sig, tb + G_FS, (fs0, fs1, fs2))
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+
+
+@njit(cache=True, error_model="numpy")
+def project(y, p):
+    """Put every integrated rotation back on SO(3) after an integrator step.
+
+    One Newton-Schulz step of the polar decomposition, R <- R (3 I - R^T R) / 2, which is the
+    nearest rotation to second order in the drift E = R^T R - I (RK4 leaves E ~ 1e-7 per
+    violent transient at 2 ms; after the step it is ~1e-14).
+    """
+    if p.attitude != ATT_GEOMETRIC:
+        return
+    for i in range(p.n):
+        b = i * p.na + ATT
+        R = (_get3(y, b), _get3(y, b + 3), _get3(y, b + 6))
+        E = v3.mtm(R, R)
+        C = ((1.5 - 0.5 * E[0][0], -0.5 * E[0][1], -0.5 * E[0][2]),
+             (-0.5 * E[1][0], 1.5 - 0.5 * E[1][1], -0.5 * E[1][2]),
+             (-0.5 * E[2][0], -0.5 * E[2][1], 1.5 - 0.5 * E[2][2]))
+        RC = v3.mm(R, C)
+        for r in range(3):
+            _put3(y, b + 3 * r, RC[r])
 
 
 @njit(cache=True, error_model="numpy")

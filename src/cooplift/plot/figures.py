@@ -17,6 +17,7 @@ from ..system import AGENT_NAMES  # noqa: E402
 from ..trajectory import signal_info  # noqa: E402
 
 AXES = "xyz"
+COMPONENT_NAMES = {"euler": ("roll", "pitch", "yaw")}
 
 
 class Spec(NamedTuple):
@@ -42,6 +43,19 @@ FIGURES: dict[str, Spec] = {
                 "velocity (m/s)"),
     "3.5": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d", "velocity (m/s)"),
     "3.6": Spec("components", "f", "Contact forces", None, "f_d", "contact force (N)"),
+    # geometric SE(3) control (3.2.3)
+    "3.7": Spec("components", "v", "Linear velocities of the agents (geometric control)", None,
+                "v_d", "velocity (m/s)"),
+    "3.8": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d", "velocity (m/s)"),
+    "3.9": Spec("agents", "thrust", "Thrust of each quadrotor", None, None, "thrust T (N)"),
+    "3.10": Spec("agents", "torque", "Control input M_1", 0, None, "M_1 (N m)"),
+    "3.11": Spec("agents", "torque", "Control input M_2", 1, None, "M_2 (N m)"),
+    "3.12": Spec("agents", "torque", "Control input M_3", 2, None, "M_3 (N m)"),
+    "3.13": Spec("agents", "psi_att", "Attitude error Psi = 0.5 ||R - R_d||^2", None, None,
+                 "Psi (1)"),
+    "3.14": Spec("components", "euler", "Euler angles of each agent (roll, pitch, yaw)", None,
+                 "euler_des", "angle (deg)", DEG),
+    "3.15": Spec("components", "f", "Contact forces", None, "f_d", "contact force (N)"),
     # Chapter 4: unknown mass, adaptive law (4.1.3)
     "4.1": Spec("agents", "euler", "Desired and actual roll angles (unknown M_c)", 0,
                 "euler_des", "roll phi (deg)", DEG),
@@ -114,7 +128,8 @@ def figure(traj, number: str):
                             label=f"{_agent_label(i)} desired")
             if des is not None and spec.desired not in AGENT_NAMES:  # team reference, value row
                 ax.plot(t, des[:, 0, j], "k--", label="desired")
-            ax.set_ylabel(f"{AXES[j]} ({unit})")
+            name = COMPONENT_NAMES.get(spec.signal, AXES)[j]
+            ax.set_ylabel(f"{name} ({'deg' if spec.scale == DEG else unit})")
             ax.grid(alpha=0.3)
         axs[0].legend(fontsize=8, ncol=2)
         axs[-1].set_xlabel("time (s)")
