@@ -9,6 +9,7 @@ import pytest
 
 import cooplift as cl
 from cooplift.scenario import build
+from cooplift.system import agent_param
 
 GOOD = """
 name = "mini"
@@ -102,4 +103,5 @@ def test_defaults_are_validated_like_given_values(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(GOOD)
     p, _ = build(cl.load_scenario(f))
-    assert p.Gamma.shape == (2, 3, 3) and (p.Gamma == 10 * np.eye(3)).all()
+    Gamma = agent_param(p, "Gamma")
+    assert Gamma.shape == (2, 3, 3) and (Gamma == 10 * np.eye(3)).all()

@@ -58,18 +58,19 @@ def test_force_to_attitude_realizes_the_force_and_its_rates_match_finite_differe
         F = rng.normal(size=3) * [3, 3, 1] + [0, 0, 15]
         F_dot = rng.normal(size=3) * 10
         psi = rng.uniform(-np.pi, np.pi)
-        T, phi, theta, ok = force_to_attitude(F, psi)
+        cs = (np.cos(psi), np.sin(psi))
+        T, phi, theta, ok = force_to_attitude(F, *cs)
         assert ok
         R = geo.euler_to_R(np.array([phi, theta, psi]))
         assert np.allclose(T * R[:, 2], F, atol=1e-12)           # (3.5)
         h = 1e-6
-        _, pp, tp, _ = force_to_attitude(F + h * F_dot, psi)
-        _, pm, tm, _ = force_to_attitude(F - h * F_dot, psi)
-        dphi, dtheta = attitude_rates(F, F_dot, psi)
+        _, pp, tp, _ = force_to_attitude(F + h * F_dot, *cs)
+        _, pm, tm, _ = force_to_attitude(F - h * F_dot, *cs)
+        dphi, dtheta = attitude_rates(F, F_dot, *cs)
         assert dphi == pytest.approx((pp - pm) / (2 * h), rel=1e-6, abs=1e-8)
         assert dtheta == pytest.approx((tp - tm) / (2 * h), rel=1e-6, abs=1e-8)
 
 
 def test_non_positive_vertical_force_is_flagged_not_flipped():
-    assert not force_to_attitude(np.array([1.0, 0.0, -2.0]), 0.0)[3]
-    assert not force_to_attitude(np.array([1.0, 0.0, 0.0]), 0.0)[3]
+    assert not force_to_attitude(np.array([1.0, 0.0, -2.0]), 1.0, 0.0)[3]
+    assert not force_to_attitude(np.array([1.0, 0.0, 0.0]), 1.0, 0.0)[3]

@@ -48,7 +48,7 @@ def _law(law, t, t0, a, b):
     return t - t0, 1.0, 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate(terms, t, first, stop):
     """Value, first and second time derivative (three 3-tuples) at time t of the reference
     made of rows ``first:stop`` of ``terms``.

@@ -413,20 +413,25 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
             squeeze[i, :len(a.squeeze)] = _table(a.squeeze)
     att_c = sc.attitude
     tile = lambda v: np.tile(np.asarray(v, dtype=float), (n, 1))  # noqa: E731
+    columns = {
+        "m": masses, "J": inertia,
+        "Gamma": np.tile(np.array(sc.control.Gamma).ravel(), (n, 1)),
+        "r": np.array([a.attachment for a in sc.agents], dtype=float),
+        "contact_b": np.full(n, sc.contact.stiffness), "contact_p": np.full(n, float(sc.contact.p)),
+        "est_gain": np.full(n, sc.control.estimation.gain), "psi_des": np.full(n, att_c.yaw),
+        "cos_psi": np.full(n, np.cos(att_c.yaw)), "sin_psi": np.full(n, np.sin(att_c.yaw)),
+        "K": tile(att_c.K), "Kp": tile(att_c.Kp), "Kd": tile(att_c.Kd)}
+    agent = np.column_stack([np.reshape(columns[name], (n, size))
+                             for name, size in system.AGENT_PARAMS])
     p = system.Params(
         n=n, na=na, attitude=att,
         pd_form=PD_CORRECTED if att_c.form == "corrected" else PD_PRINTED,
-        law=law, g=sc.simulation.gravity, M_c=sc.payload.mass,
-        m=masses, J=inertia, Gamma=np.tile(np.array(sc.control.Gamma), (n, 1, 1)),
-        r=np.array([a.attachment for a in sc.agents], dtype=float),
+        law=law, g=sc.simulation.gravity, M_c=sc.payload.mass, agent=agent,
         contact_kind=contact.LAWS[sc.contact.law][0],
-        contact_b=np.full(n, sc.contact.stiffness), contact_p=np.full(n, float(sc.contact.p)),
-        est_gain=np.full(n, sc.control.estimation.gain),
         est_sign=-1.0 if sc.control.estimation.sign == "proof" else 1.0,
         laplacian=L, v_d=_table(sc.control.velocity),
         squeeze=squeeze.reshape(n * kmax, references.ROW), squeeze_rows=kmax,
-        shape=_table(sc.control.setpoint_shape), psi_des=np.full(n, att_c.yaw),
-        K=tile(att_c.K), Kp=tile(att_c.Kp), Kd=tile(att_c.Kd), pd_length=att_c.length,
+        shape=_table(sc.control.setpoint_shape), pd_length=att_c.length,
         k_R=att_c.k_R, k_Omega=att_c.k_Omega, eps=att_c.epsilon,
         thrust_mode=0 if att_c.thrust == "norm" else 1, thrust_clip=int(att_c.thrust_clip),
         heading_rate=att_c.heading_rate, feedforward=int(att_c.feedforward == "exact"),
@@ -436,7 +441,7 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     x_c = np.array(sc.payload.position, dtype=float)
     for i, a in enumerate(sc.agents):
         b = i * na
-        y0[b + system.X:b + system.X + 3] = x_c + p.r[i]   # undeformed start, x_i(0) = a_i(0)
+        y0[b + system.X:b + system.X + 3] = x_c + a.attachment   # undeformed: x_i(0) = a_i(0)
         y0[b + system.V:b + system.V + 3] = sc.payload.velocity
         y0[b + system.MHAT] = a.mass_estimate
         if att == system.ATT_PD:

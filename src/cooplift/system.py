@@ -104,16 +104,26 @@ TEAM_SIGNALS = (
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
 
 
-def _offsets(signals):
+def _offsets(items):
+    """Offsets of consecutive (name, size) blocks, and the total size."""
     out, k = {}, 0
-    for s in signals:
-        out[s.name] = k
-        k += s.size
+    for name, size in items:
+        out[name] = k
+        k += size
     return out, k
 
 
-AGENT_OFFSET, NS_AGENT = _offsets(AGENT_SIGNALS)
-TEAM_OFFSET, NS_TEAM = _offsets(TEAM_SIGNALS)
+AGENT_OFFSET, NS_AGENT = _offsets((s.name, s.size) for s in AGENT_SIGNALS)
+TEAM_OFFSET, NS_TEAM = _offsets((s.name, s.size) for s in TEAM_SIGNALS)
+
+#: Per-agent parameters, one row of ``Params.agent`` each (one array, so the hot path reads
+#: every agent's numbers from one object instead of a dozen).
+AGENT_PARAMS = (("m", 1), ("J", 3), ("Gamma", 9), ("r", 3), ("contact_b", 1),
+                ("contact_p", 1), ("est_gain", 1), ("psi_des", 1), ("cos_psi", 1),
+                ("sin_psi", 1), ("K", 3), ("Kp", 3), ("Kd", 3))
+AGENT_PARAM_OFFSET, NP_AGENT = _offsets(AGENT_PARAMS)
+P_M, P_J, P_GAMMA, P_R, P_CB, P_CP, P_GAIN, P_PSI, P_CPSI, P_SPSI, P_K, P_KP, P_KD = (
+    AGENT_PARAM_OFFSET[k] for k, _ in AGENT_PARAMS)
 # Compile-time constants for the compiled code (numba freezes module-level ints).
 S_X, S_V, S_Z, S_F, S_FD, S_FD1, S_FC, S_FC1, S_FA, S_T, S_ACC = (
     AGENT_OFFSET[k] for k in ("x", "v", "z", "f", "f_d", "f_d_rate", "F_cmd", "F_cmd_rate", "F",
@@ -137,24 +147,17 @@ class Params(NamedTuple):
     law: int                  # LAW_KNOWN | LAW_ADAPTIVE
     g: float                  # gravity (m/s^2)
     M_c: float                # payload mass (kg)
-    m: np.ndarray             # (N,) agent masses (kg)
-    J: np.ndarray             # (N, 3) principal inertias Ix, Iy, Iz (kg m^2)
-    Gamma: np.ndarray         # (N, 3, 3) velocity gains of (3.1) (N s/m)
-    r: np.ndarray             # (N, 3) attachment vectors r_i (m)
+    agent: np.ndarray         # (N, NP_AGENT) per-agent parameters, columns AGENT_PARAMS:
+    #   m (kg), J = Ix, Iy, Iz (kg m^2), Gamma of (3.1) row by row (N s/m), r_i (m),
+    #   contact-law b (k for a linear spring) and p, gamma_i of (4.1) or lambda_i of (4.16),
+    #   psi_des (rad) with its cosine and sine, PD gains K, Kp, Kd of (2.16)
     contact_kind: int         # contact-law kind (models/contact.py)
-    contact_b: np.ndarray     # (N,) law coefficient b (k for a linear spring)
-    contact_p: np.ndarray     # (N,) law exponent p
-    est_gain: np.ndarray      # (N,) gamma_i of (4.1) or lambda_i of (4.16)
     est_sign: float           # -1: the sign the proof needs; +1: as printed in (4.1)
     laplacian: np.ndarray     # (N, N) consensus Laplacian (4.21); zeros without consensus
     v_d: np.ndarray           # reference terms of v^d(t) (references.py)
     squeeze: np.ndarray       # (N*K, ROW) squeeze-setpoint terms, agent i in rows i*K:(i+1)*K
     squeeze_rows: int         # K
     shape: np.ndarray         # reference terms of the setpoint shape s(t) (x component)
-    psi_des: np.ndarray       # (N,) desired yaw (rad)
-    K: np.ndarray             # (N, 3) PD gains K_1..3 of (2.16)
-    Kp: np.ndarray            # (N, 3) PD gains Kp_1..3
-    Kd: np.ndarray            # (N, 3) PD gains Kd_1..3
     pd_length: float          # PD law length L (m)
     k_R: float                # geometric law (2.28) gains k_R, k_Omega, epsilon
     k_Omega: float
@@ -164,6 +167,13 @@ class Params(NamedTuple):
     heading_rate: float       # b1d = [cos(w t), sin(w t), 0], w in rad/s (2.33: w = pi)
     feedforward: int          # 1: exact Omega_d, Omega_d' (2.29), (2.31); 0: both zero
     max_speed: float          # any speed above this stops the run (m/s)
+
+
+def agent_param(p: Params, name: str) -> np.ndarray:
+    """One per-agent parameter of ``p`` by name, shape (N,) or (N, 3) or (N, 3, 3)."""
+    k, size = AGENT_PARAM_OFFSET[name], dict(AGENT_PARAMS)[name]
+    block = p.agent[:, k:k + size]
+    return block[:, 0] if size == 1 else block.reshape(p.n, 3, 3) if size == 9 else block
 
 
 def agent_states(attitude: int) -> int:
@@ -203,20 +213,21 @@ def _put3(a, k, v):
 
 
 @njit(cache=True, error_model="numpy")
-def _row3(A, i):
-    return (A[i, 0], A[i, 1], A[i, 2])
+def _at3(A, i, k):
+    """The 3-vector A[i, k:k+3] as a tuple."""
+    return (A[i, k], A[i, k + 1], A[i, k + 2])
 
 
 @njit(cache=True, error_model="numpy")
 def _rows(A):
     """A 3x3 array as a tuple of rows."""
-    return (_row3(A, 0), _row3(A, 1), _row3(A, 2))
+    return (_at3(A, 0, 0), _at3(A, 1, 0), _at3(A, 2, 0))
 
 
 @njit(cache=True, error_model="numpy")
-def _mat3(A, i):
-    return ((A[i, 0, 0], A[i, 0, 1], A[i, 0, 2]), (A[i, 1, 0], A[i, 1, 1], A[i, 1, 2]),
-            (A[i, 2, 0], A[i, 2, 1], A[i, 2, 2]))
+def _mat3(A, i, k):
+    """The 3x3 matrix stored row by row in A[i, k:k+9], as a tuple of rows."""
+    return (_at3(A, i, k), _at3(A, i, k + 3), _at3(A, i, k + 6))
 
 
 @njit(cache=True, error_model="numpy")
@@ -229,7 +240,8 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     Writes the attitude-state derivatives; returns the applied force, acceleration, F',
     moment, R, Rd, Rd', Rd'' (tuples, rows) and Omega_d.
     """
-    n, na, g, m = p.n, p.na, p.g, p.m[i]
+    A = p.agent
+    n, na, g, m = p.n, p.na, p.g, A[i, P_M]
     b = i * na
     R = (_get3(y, b + ATT), _get3(y, b + ATT + 3), _get3(y, b + ATT + 6))
     Omega = _get3(y, b + ATT + 9)
@@ -241,7 +253,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     T1 = geo.thrust_rate(F, F1, R, Omega, p.thrust_mode, p.thrust_clip)
     # Contact-force rate f' = Hess P(z) z' with z' = x_i' - x_c' (3.14), and the agent's jerk
     # (T' R e3 + T R hat(Omega) e3 - f') / m.
-    K = contact.stiffness(p.contact_kind, p.contact_b[i], p.contact_p[i],
+    K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP],
                           _get3(sig, i * NS_AGENT + S_Z))
     df = v3.mv(K, v3.sub(v, v_c))
     jerk = v3.lin3(T1 / m, b3, T / m, v3.mv(R, v3.cross(Omega, E3)), -1.0 / m, df)
@@ -252,7 +264,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
         consensus = 0.0
         for j in range(n):
             consensus += p.laplacian[i, j] * sig[j * NS_AGENT + S_MH1]
-        lift2 = g * p.est_gain[i] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
+        lift2 = g * A[i, P_GAIN] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
     f_d2 = (sq2[0], sq2[1], sq2[2] + sh2[0] * lift + 2.0 * sh1[0] * lift1 + sh[0] * lift2)
     F2 = commanded_force(Gamma, jerk, v_d2, f_d2, 0.0, g)
     b1, b1_1, b1_2 = geo.heading(t, p.heading_rate)
@@ -262,7 +274,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     Om_d, Om_d1 = geo.desired_rates(Rd, Rd1, Rd2)
     if p.feedforward == 0:   # the shortcut Omega_d = Omega_d' = 0
         Om_d, Om_d1 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    Jd = _row3(p.J, i)
+    Jd = _at3(A, i, P_J)
     J = ((Jd[0], 0.0, 0.0), (0.0, Jd[1], 0.0), (0.0, 0.0, Jd[2]))
     M = geo.geometric_moment(R, Omega, Rd, Om_d, Om_d1, J, p.k_R, p.k_Omega, p.eps)
     # Rigid-body attitude (2.25), (2.27); project() keeps R on SO(3) between steps.
@@ -283,6 +295,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
     force, gimbal lock, excessive speed) so the integrator can stop and report.
     """
     n, na, g = p.n, p.na, p.g
+    A = p.agent
     pay = n * na
     tb = n * NS_AGENT
     x_c = _get3(y, pay)
@@ -296,8 +309,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
         b, o = i * na, i * NS_AGENT
-        z = deformation(_get3(y, b + X), x_c, _row3(p.r, i))
-        f = contact.force(p.contact_kind, p.contact_b[i], p.contact_p[i], z)
+        z = deformation(_get3(y, b + X), x_c, _at3(A, i, P_R))
+        f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
         fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
@@ -308,7 +321,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             consensus = 0.0
             for j in range(n):
                 consensus += p.laplacian[i, j] * y[j * na + MHAT]
-            dM = mass_estimate_rate(p.est_gain[i], p.est_sign, y[b + V + 2] - v_d[2], consensus)
+            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, y[b + V + 2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
 
     for i in range(n):
@@ -325,17 +338,19 @@ def evaluate(t, y, p, dydt, sig, status, log):
         sq, sq1, sq2 = references.evaluate(p.squeeze, t, i * k, (i + 1) * k)
         f_d = (sq[0], sq[1], sq[2] + s * lift)
         f_d1 = (sq1[0], sq1[1], sq1[2] + s1 * lift + s * lift1)
-        Gamma = _mat3(p.Gamma, i)
-        F = commanded_force(Gamma, v, v_d, f_d, p.m[i], g)
-        T, phi_d, theta_d, ok = force_to_attitude(F, p.psi_des[i])
-        Phi_des = (phi_d, theta_d, p.psi_des[i])
+        m, psi_des = A[i, P_M], A[i, P_PSI]
+        Gamma = _mat3(A, i, P_GAMMA)
+        F = commanded_force(Gamma, v, v_d, f_d, m, g)
+        cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
+        T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
+        Phi_des = (phi_d, theta_d, psi_des)
         if p.attitude == ATT_IDEAL:
             F_app = F
             Phi = Phi_des
             Phi_des_dot = (0.0, 0.0, 0.0)
             tau = (0.0, 0.0, 0.0)
             F1 = (0.0, 0.0, 0.0)
-            a = translational_acceleration(F_app, f, p.m[i], g)
+            a = translational_acceleration(F_app, f, m, g)
         elif p.attitude == ATT_GEOMETRIC:
             F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d = _geometric_agent(
                 t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
@@ -355,15 +370,15 @@ def evaluate(t, y, p, dydt, sig, status, log):
             Phi = _get3(y, b + ATT)
             Phi_dot = _get3(y, b + ATT + 3)
             F_app = applied_force(T, Phi)
-            a = translational_acceleration(F_app, f, p.m[i], g)
+            a = translational_acceleration(F_app, f, m, g)
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
-            phi_d1, theta_d1 = attitude_rates(F, F1, p.psi_des[i])
+            phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
-            J = _row3(p.J, i)
-            tau = pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, J,
-                            _row3(p.K, i), _row3(p.Kp, i), _row3(p.Kd, i), p.pd_length)
+            J = _at3(A, i, P_J)
+            tau = pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, _at3(A, i, P_K),
+                            _at3(A, i, P_KP), _at3(A, i, P_KD), p.pd_length)
             _put3(dydt, b + ATT, Phi_dot)
             _put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau, J))
             if gimbal_margin(Phi[1]) < 1e-3:
@@ -460,16 +475,16 @@ def lyapunov(y, p, sig, s):
         o = i * NS_AGENT
         z = _get3(sig, o + S_Z)
         f_true = (sig[o + S_SQ], sig[o + S_SQ + 1], sig[o + S_SQ + 2] + s * share * g)
-        kind, b, q = p.contact_kind, p.contact_b[i], p.contact_p[i]
+        kind, b, q = p.contact_kind, p.agent[i, P_CB], p.agent[i, P_CP]
         z_d = contact.deformation(kind, b, q, f_true)
         V1 += contact.potential(kind, b, q, z) - contact.potential(kind, b, q, z_d)
         for j in range(3):
             V1 -= f_true[j] * (z[j] - z_d[j])
-            V1 += 0.5 * p.m[i] * (y[i * na + V + j] - vd[j]) ** 2
+            V1 += 0.5 * p.agent[i, P_M] * (y[i * na + V + j] - vd[j]) ** 2
     for j in range(3):
         V1 += 0.5 * p.M_c * (y[pay + 3 + j] - vd[j]) ** 2
     V2 = 0.0
     if p.law == LAW_ADAPTIVE:
         for i in range(n):
-            V2 += 0.5 * g * (y[i * na + MHAT] - share) ** 2 / p.est_gain[i]
+            V2 += 0.5 * g * (y[i * na + MHAT] - share) ** 2 / p.agent[i, P_GAIN]
     return V1, V2

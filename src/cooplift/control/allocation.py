@@ -7,15 +7,15 @@ from numba import njit
 
 
 @njit(cache=True, error_model="numpy")
-def force_to_attitude(F, psi):
-    """Thrust and desired roll/pitch that realize F_i = T_i R(Phi_des) e3 (3.5)-(3.8).
+def force_to_attitude(F, c, s):
+    """Thrust and desired roll/pitch that realize F_i = T_i R(Phi_des) e3 (3.5)-(3.8), for a
+    desired yaw psi given by its cosine ``c`` and sine ``s`` (computed once per run).
 
     Returns ``(T, phi_des, theta_des, ok)``. (3.6) uses atan, which folds F_z < 0 onto the
     upper half space and silently flips the quadcopter by 180 degrees; ``ok`` is False when
     the commanded vertical force F_z is not positive so the caller can stop and report.
     """
     T = np.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
-    c, s = np.cos(psi), np.sin(psi)
     ok = F[2] > 0.0
     theta = np.arctan((F[0] * c + F[1] * s) / F[2]) if ok else 0.0
     u = (F[0] * s - F[1] * c) / T if T > 0.0 else 0.0
@@ -24,9 +24,9 @@ def force_to_attitude(F, psi):
 
 
 @njit(cache=True, error_model="numpy")
-def attitude_rates(F, F_dot, psi):
-    """Exact time derivatives (phi_des', theta_des') of (3.6)-(3.7) for a constant psi_des."""
-    c, s = np.cos(psi), np.sin(psi)
+def attitude_rates(F, F_dot, c, s):
+    """Exact time derivatives (phi_des', theta_des') of (3.6)-(3.7) for a constant psi_des
+    with cosine ``c`` and sine ``s``."""
     a = F[0] * c + F[1] * s
     a_dot = F_dot[0] * c + F_dot[1] * s
     theta_dot = (a_dot * F[2] - a * F_dot[2]) / (F[2] * F[2] + a * a)
