@@ -8,6 +8,9 @@ scenario file state them without Python code. Each term is one row of a float ar
 
     [law, t_from, t_until, a, b, v_x, v_y, v_z]
 
+and a scenario's references are one table of such rows, each naming its reference in an extra
+column (:func:`evaluate_into`).
+
 with ``law`` one of the constants below and ``a``, ``b`` its parameters:
 
 * CONST : s = 1
@@ -25,7 +28,8 @@ from numba import njit
 
 CONST, RAMP, DECAY, SIN, COS, LINEAR = 0, 1, 2, 3, 4, 5
 LAW_NAMES = {"const": CONST, "ramp": RAMP, "decay": DECAY, "sin": SIN, "cos": COS, "linear": LINEAR}
-ROW = 8
+ROW = 8          # columns of a term
+TARGET = ROW     # the extra column of a scenario's reference table (evaluate_into)
 
 
 @njit(cache=True, error_model="numpy")
@@ -49,19 +53,31 @@ def _law(law, t, t0, a, b):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def evaluate(terms, t, first, stop):
-    """Value, first and second time derivative (three 3-tuples) at time t of the reference
-    made of rows ``first:stop`` of ``terms``.
+def evaluate_into(table, t, out):
+    """Every reference of a scenario at time t, in one pass over one table.
 
-    Derivatives are those of the active pieces: a jump between windows has no impulse.
+    Each row is a term (layout above) plus, in column TARGET, the offset in ``out`` of its
+    reference's block [value (3), rate (3), second rate (3)]. Every block named by a row is
+    zeroed, then each active term adds to its block. Consecutive rows with the same law and
+    parameters share one evaluation (the thesis drives all its references with one ramp), so
+    sort the table by law. Derivatives are those of the active pieces: a jump between windows
+    has no impulse.
     """
-    v0 = v1 = v2 = d0 = d1 = d2 = a0 = a1 = a2 = 0.0
-    for k in range(first, stop):
-        if t < terms[k, 1] or t >= terms[k, 2]:
+    for k in range(table.shape[0]):
+        o = int(table[k, TARGET])
+        for j in range(9):
+            out[o + j] = 0.0
+    law, t0, a, b = -1.0, 0.0, 0.0, 0.0
+    s = s1 = s2 = 0.0
+    for k in range(table.shape[0]):
+        if t < table[k, 1] or t >= table[k, 2]:
             continue
-        s, s1, s2 = _law(int(terms[k, 0]), t, terms[k, 1], terms[k, 3], terms[k, 4])
-        x, y, z = terms[k, 5], terms[k, 6], terms[k, 7]
-        v0, v1, v2 = v0 + x * s, v1 + y * s, v2 + z * s
-        d0, d1, d2 = d0 + x * s1, d1 + y * s1, d2 + z * s1
-        a0, a1, a2 = a0 + x * s2, a1 + y * s2, a2 + z * s2
-    return (v0, v1, v2), (d0, d1, d2), (a0, a1, a2)
+        if table[k, 0] != law or table[k, 1] != t0 or table[k, 3] != a or table[k, 4] != b:
+            law, t0, a, b = table[k, 0], table[k, 1], table[k, 3], table[k, 4]
+            s, s1, s2 = _law(int(law), t, t0, a, b)
+        o = int(table[k, TARGET])
+        for j in range(3):
+            v = table[k, 5 + j]
+            out[o + j] += v * s
+            out[o + 3 + j] += v * s1
+            out[o + 6 + j] += v * s2

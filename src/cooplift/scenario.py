@@ -73,8 +73,15 @@ def _terms(v):
 Reference = list[Term]
 
 
-def _table(terms: list[Term]) -> np.ndarray:
-    rows = [t.row() for t in terms] or [[0.0] * references.ROW]
+def reference_table(targets) -> np.ndarray:
+    """One table of every term of ``[(offset, terms), ...]`` for references.evaluate_into,
+    sorted by law so that shared laws are evaluated once; a reference without terms gets a
+    zero row so that its block is still written."""
+    rows = []
+    for offset, terms in targets:
+        zero = [references.CONST, 0.0, np.inf, 0.0, 0.0, 0.0, 0.0, 0.0]
+        rows += [t.row() + [offset] for t in terms] or [zero + [offset]]
+    rows.sort(key=lambda r: (r[0], r[1], r[3], r[4]))
     return np.array(rows, dtype=float)
 
 
@@ -254,11 +261,12 @@ class Scenario(_Model):
         n = len(self.agents)
         # (3.3)/(4.4): the squeeze setpoints cancel in x and y at all times.
         grid = np.linspace(0.0, self.simulation.t_final, 257)
+        table = reference_table([(9 * i, a.squeeze) for i, a in enumerate(self.agents)])
+        out = np.empty(9 * n)
         total = np.zeros((grid.size, 3))
-        for a in self.agents:
-            tab = _table(a.squeeze)
-            for k, t in enumerate(grid):
-                total[k] += references.evaluate(tab, t, 0, tab.shape[0])[0]
+        for k, t in enumerate(grid):
+            references.evaluate_into(table, t, out)
+            total[k] = out.reshape(n, 9)[:, :3].sum(axis=0)
         worst = np.abs(total).max(axis=0)
         if worst[:2].max() > 1e-9:
             raise ValueError(
@@ -405,12 +413,11 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     L = np.zeros((n, n))
     if sc.control.law == "consensus":
         L = laplacian(sc.control.estimation.graph, n)
-    kmax = max([1] + [len(a.squeeze) for a in sc.agents])
-    squeeze = np.zeros((n, kmax, references.ROW))
-    squeeze[:, :, 2] = np.inf   # padding rows: zero value, always active
-    for i, a in enumerate(sc.agents):
-        if a.squeeze:
-            squeeze[i, :len(a.squeeze)] = _table(a.squeeze)
+    team = n * system.NS_AGENT
+    refs = reference_table([(team + system.G_VD, sc.control.velocity),
+                            (team + system.G_SH, sc.control.setpoint_shape)]
+                           + [(i * system.NS_AGENT + system.S_SQ, a.squeeze)
+                              for i, a in enumerate(sc.agents)])
     att_c = sc.attitude
     tile = lambda v: np.tile(np.asarray(v, dtype=float), (n, 1))  # noqa: E731
     columns = {
@@ -429,9 +436,7 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         law=law, g=sc.simulation.gravity, M_c=sc.payload.mass, agent=agent,
         contact_kind=contact.LAWS[sc.contact.law][0],
         est_sign=-1.0 if sc.control.estimation.sign == "proof" else 1.0,
-        laplacian=L, v_d=_table(sc.control.velocity),
-        squeeze=squeeze.reshape(n * kmax, references.ROW), squeeze_rows=kmax,
-        shape=_table(sc.control.setpoint_shape), pd_length=att_c.length,
+        laplacian=L, refs=refs, pd_length=att_c.length,
         k_R=att_c.k_R, k_Omega=att_c.k_Omega, eps=att_c.epsilon,
         thrust_mode=0 if att_c.thrust == "norm" else 1, thrust_clip=int(att_c.thrust_clip),
         heading_rate=att_c.heading_rate, feedforward=int(att_c.feedforward == "exact"),

@@ -154,10 +154,9 @@ class Params(NamedTuple):
     contact_kind: int         # contact-law kind (models/contact.py)
     est_sign: float           # -1: the sign the proof needs; +1: as printed in (4.1)
     laplacian: np.ndarray     # (N, N) consensus Laplacian (4.21); zeros without consensus
-    v_d: np.ndarray           # reference terms of v^d(t) (references.py)
-    squeeze: np.ndarray       # (N*K, ROW) squeeze-setpoint terms, agent i in rows i*K:(i+1)*K
-    squeeze_rows: int         # K
-    shape: np.ndarray         # reference terms of the setpoint shape s(t) (x component)
+    refs: np.ndarray          # every reference term (v^d, setpoint shape s(t) in its x
+    #                           component, squeeze setpoints), each row naming its signal block
+    #                           (references.evaluate_into)
     pd_length: float          # PD law length L (m)
     k_R: float                # geometric law (2.28) gains k_R, k_Omega, epsilon
     k_Omega: float
@@ -300,8 +299,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
     tb = n * NS_AGENT
     x_c = _get3(y, pay)
     v_c = _get3(y, pay + 3)
-    v_d, v_d1, v_d2 = references.evaluate(p.v_d, t, 0, p.v_d.shape[0])
-    sh, sh1, sh2 = references.evaluate(p.shape, t, 0, p.shape.shape[0])
+    references.evaluate_into(p.refs, t, sig)   # v^d, s(t) and the squeeze setpoints, in sig
+    v_d, v_d1, v_d2 = _get3(sig, tb + G_VD), _get3(sig, tb + G_VD + 3), _get3(sig, tb + G_VD + 6)
+    sh, sh1, sh2 = _get3(sig, tb + G_SH), _get3(sig, tb + G_SH + 3), _get3(sig, tb + G_SH + 6)
     s, s1 = sh[0], sh1[0]
     share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
 
@@ -334,8 +334,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             lift, lift1 = y[b + MHAT] * g, dM * g
         else:
             lift, lift1 = share * g, 0.0
-        k = p.squeeze_rows
-        sq, sq1, sq2 = references.evaluate(p.squeeze, t, i * k, (i + 1) * k)
+        sq, sq1, sq2 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3), _get3(sig, o + S_SQ + 6)
         f_d = (sq[0], sq[1], sq[2] + s * lift)
         f_d1 = (sq1[0], sq1[1], sq1[2] + s1 * lift + s * lift1)
         m, psi_des = A[i, P_M], A[i, P_PSI]
@@ -409,9 +408,6 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 sig[o + S_XI + j] = v[j] - v_d[j]
                 sig[o + S_EULE + j] = Phi_des[j] - Phi[j]
                 sig[o + S_FE + j] = f[j] - f_d[j]
-            _put3(sig, o + S_SQ, sq)
-            _put3(sig, o + S_SQ + 3, sq1)
-            _put3(sig, o + S_SQ + 6, sq2)
             if p.attitude != ATT_GEOMETRIC:
                 R, Rd = _rows(euler_to_R(np.array(Phi))), _rows(euler_to_R(np.array(Phi_des)))
                 for j in range(9):
@@ -427,9 +423,6 @@ def evaluate(t, y, p, dydt, sig, status, log):
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
-        for k in range(3):
-            _put3(sig, tb + G_VD + 3 * k, (v_d, v_d1, v_d2)[k])
-            _put3(sig, tb + G_SH + 3 * k, (sh, sh1, sh2)[k])
         _put3(sig, tb + G_XC, x_c)
         _put3(sig, tb + G_VC, v_c)
         _put3(sig, tb + G_AC, a_c)
