@@ -22,7 +22,7 @@ def rhs(t, y, p):
 
 @njit(cache=True, error_model="numpy")
 def _rhs(t, y, p, dydt):
-    evaluate(t, y, p, dydt, np.empty(signal_size(p)), np.zeros(4), False)
+    evaluate(t, y, p, dydt, np.full(signal_size(p), np.nan), np.zeros(4), False)
 
 
 @njit(cache=True, error_model="numpy")
@@ -41,7 +41,12 @@ _RK4_C = (0.0, 0.5, 0.5, 1.0)
 _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
-@njit(cache=True, error_model="numpy")
+# Reciprocal and fused-multiply-add contraction only: no flag that assumes finite values,
+# since the integrators detect NaN and inf.
+_FAST = {"arcp", "contract"}
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def rk4(y0, t0, dt, n_out, stride, p):
     """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
 
@@ -54,7 +59,7 @@ def rk4(y0, t0, dt, n_out, stride, p):
     Y = np.empty((n_out, m))
     T = np.empty(n_out)
     status = np.zeros(4)
-    sig = np.empty(signal_size(p))
+    sig = np.full(signal_size(p), np.nan)
     K = np.empty((4, m))
     ys = np.empty(m)
     y_new = np.empty(m)
@@ -66,14 +71,19 @@ def rk4(y0, t0, dt, n_out, stride, p):
         for _ in range(stride):
             for st in range(4):
                 h = _RK4_C[st] * dt
-                for j in range(m):
-                    ys[j] = y[j] + h * K[st - 1, j] if st > 0 else y[j]
+                if st == 0:
+                    ys[:] = y
+                else:
+                    for j in range(m):
+                        ys[j] = y[j] + h * K[st - 1, j]
                 evaluate(t + h, ys, p, K[st], sig, status, False)
+            total = 0.0  # NaN or inf anywhere makes the sum non-finite: one test per step
             for j in range(m):
                 y_new[j] = y[j] + dt * (_RK4_B[0] * K[0, j] + _RK4_B[1] * K[1, j]
                                         + _RK4_B[2] * K[2, j] + _RK4_B[3] * K[3, j])
+                total += y_new[j]
             project(y_new, p)
-            if not _check(y_new, status):
+            if not (np.isfinite(total) and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
                 return T, Y, k, status
             y[:] = y_new
@@ -113,7 +123,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
     t = t_out[0]
     h = h0
     K = np.empty((7, m))
-    sig = np.empty(signal_size(p))
+    sig = np.full(signal_size(p), np.nan)
     steps = 0
     for k in range(1, n_out):
         while t < t_out[k]:
@@ -158,7 +168,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
 @njit(cache=True, error_model="numpy")
 def signals(T, Y, n_rows, n_sig, p):
     """Logged signals at the stored states, by the same :func:`evaluate` the dynamics use."""
-    S = np.empty((n_rows, n_sig))
+    S = np.full((n_rows, n_sig), np.nan)   # NaN time: no row reuses another's references
     dydt = np.empty(Y.shape[1])
     status = np.zeros(4)
     for k in range(n_rows):

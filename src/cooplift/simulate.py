@@ -25,7 +25,7 @@ _FAILURES = {
                                 "(value 1) or b1d is parallel to F (value 2), section 2.6.4"),
 }
 
-N_CHUNKS = 20
+N_CHUNKS = 10
 
 
 class SimulationFailed(RuntimeError):

@@ -91,6 +91,7 @@ AGENT_SIGNALS = (
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
+    Signal("t_ref", "s", 1, "time at which this row's references were evaluated"),
     Signal("v_d", "m/s", 9, "reference velocity v^d and its two time derivatives (rows of 3)"),
     Signal("shape", "1", 9, "setpoint shape s(t) and its derivatives (first column)"),
     Signal("x_c", "m", 3, "payload position"),
@@ -133,8 +134,8 @@ S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_FE, S_PSI, S_SQ = (
                               "M_hat", "M_hat_rate", "xi", "f_error", "psi_att", "squeeze"))
 S_R, S_RD, S_RD1, S_RD2, S_OMD = (
     AGENT_OFFSET[k] for k in ("R", "R_des", "R_des_rate", "R_des_accel", "Omega_des"))
-G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
-    TEAM_OFFSET[k] for k in ("v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
+G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
+    TEAM_OFFSET[k] for k in ("t_ref", "v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
 
 
 class Params(NamedTuple):
@@ -229,7 +230,7 @@ def _mat3(A, i, k):
     return (_at3(A, i, k), _at3(A, i, k + 3), _at3(A, i, k + 6))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
                      lift, lift1, Gamma, F, f_d1):
     """Agent i under the geometric SE(3) law (2.19)-(2.50): thrust, exact F' and F'' from the
@@ -299,7 +300,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
     tb = n * NS_AGENT
     x_c = _get3(y, pay)
     v_c = _get3(y, pay + 3)
-    references.evaluate_into(p.refs, t, sig)   # v^d, s(t) and the squeeze setpoints, in sig
+    if sig[tb + G_T] != t:   # RK4's two midpoint stages share a time: evaluate once
+        references.evaluate_into(p.refs, t, sig)   # v^d, s(t), squeeze setpoints, into sig
+        sig[tb + G_T] = t
     v_d, v_d1, v_d2 = _get3(sig, tb + G_VD), _get3(sig, tb + G_VD + 3), _get3(sig, tb + G_VD + 6)
     sh, sh1, sh2 = _get3(sig, tb + G_SH), _get3(sig, tb + G_SH + 3), _get3(sig, tb + G_SH + 6)
     s, s1 = sh[0], sh1[0]

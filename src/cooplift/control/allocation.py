@@ -30,11 +30,9 @@ def attitude_rates(F, F_dot, c, s):
     a = F[0] * c + F[1] * s
     a_dot = F_dot[0] * c + F_dot[1] * s
     theta_dot = (a_dot * F[2] - a * F_dot[2]) / (F[2] * F[2] + a * a)
-    n = np.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
-    n_dot = (F[0] * F_dot[0] + F[1] * F_dot[1] + F[2] * F_dot[2]) / n
-    b = F[0] * s - F[1] * c
-    b_dot = F_dot[0] * s - F_dot[1] * c
-    u = b / n
-    u_dot = (b_dot * n - b * n_dot) / (n * n)
+    inv_n = 1.0 / np.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
+    n_dot_over_n = (F[0] * F_dot[0] + F[1] * F_dot[1] + F[2] * F_dot[2]) * inv_n * inv_n
+    u = (F[0] * s - F[1] * c) * inv_n                       # sin(phi_des), (3.7)
+    u_dot = (F_dot[0] * s - F_dot[1] * c) * inv_n - u * n_dot_over_n
     phi_dot = u_dot / np.sqrt(max(1e-300, 1.0 - u * u))
     return phi_dot, theta_dot

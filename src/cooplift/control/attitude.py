@@ -26,7 +26,8 @@ def pd_torque(form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L):
     section 6). The gyroscopic terms are those of (2.14), third row over Iz. Returns a tuple.
     """
     Ix, Iy, Iz = J[0], J[1], J[2]
-    args = (Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L)
-    return (_axis(form, 0, (Iy - Iz) / Ix * Phi_dot[1] * Phi_dot[2], *args),
-            _axis(form, 1, (Iz - Ix) / Iy * Phi_dot[0] * Phi_dot[2], *args),
-            _axis(form, 2, (Ix - Iy) / Iz * Phi_dot[0] * Phi_dot[1], *args))
+    gyro = ((Iy - Iz) / Ix * Phi_dot[1] * Phi_dot[2], (Iz - Ix) / Iy * Phi_dot[0] * Phi_dot[2],
+            (Ix - Iy) / Iz * Phi_dot[0] * Phi_dot[1])
+    return (_axis(form, 0, gyro[0], Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L),
+            _axis(form, 1, gyro[1], Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L),
+            _axis(form, 2, gyro[2], Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L))
