@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import os
-import time
 from pathlib import Path
 from typing import Optional
 
@@ -26,29 +24,9 @@ def _fail(message: str, code: int = 2):
     raise typer.Exit(code)
 
 
-def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.part")
-    tmp.write_text(json.dumps(data, indent=2, default=float))
-    os.replace(tmp, path)
-
-
 def _progress():
     return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
                     TimeElapsedColumn(), console=err, transient=True)
-
-
-def run_one(sc, out_dir: Path, formats=("png",), progress=None) -> dict:
-    """Simulate a scenario and write trajectory.npz, summary.json and its figures to out_dir."""
-    from .plot import FIGURES, save_figures
-    from .simulate import simulate
-
-    traj = simulate(sc, progress=progress)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    traj.save(out_dir / "trajectory.npz")
-    summary = traj.summary()
-    _write_json(out_dir / "summary.json", summary)
-    save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
-    return summary
 
 
 @app.command("list")
@@ -69,6 +47,7 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
     is still written), 2 for bad input (nothing is written)."""
+    from .reproduce import run_to_dir
     from .scenario import ScenarioError, load_scenario
 
     try:
@@ -77,7 +56,7 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
         _fail(str(e))
     with _progress() as bar:
         task = bar.add_task(sc.name, total=1.0, info=f"{sc.simulation.t_final:g} s simulated")
-        summary = run_one(sc, out_dir, ("png", "pdf") if pdf else ("png",),
+        summary = run_to_dir(sc, out_dir, ("png", "pdf") if pdf else ("png",),
                           progress=lambda f: bar.update(task, completed=f))
     if csv:
         from .trajectory import Trajectory
@@ -96,47 +75,52 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
 @app.command()
 def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="output directory"),
               only: Optional[str] = typer.Option(None, help="comma-separated experiments, "
-                                                 "e.g. 3.2.2,4.2.5"),
-              pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF")):
+                                                 "e.g. 4.2.5,5.5.3-b"),
+              jobs: int = typer.Option(os.cpu_count() or 1, "--jobs", "-j",
+                                       help="experiments run at once (processes)"),
+              pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF"),
+              animate: bool = typer.Option(False, "--animate",
+                                           help="also write GIFs of the 3D snapshot figures")):
     """Run every thesis experiment: figures, summaries, claims.json and report.html.
 
-    Exit code 0 when every claim passes or is a documented erratum, 1 when any fails."""
-    from .report import write_report
-    from .scenario import builtin_names, load_scenario
+    Exit code 0 when every claim passes or is a documented erratum, 1 when any fails (the
+    report is still written), 2 for bad arguments."""
+    from . import reproduce as rp
 
-    names = [n for n in builtin_names() if n.startswith("thesis/")]
-    if only:
-        wanted = [w.strip() for w in only.split(",") if w.strip()]
-        unknown = [w for w in wanted if f"thesis/{w}" not in names]
-        if unknown:
-            _fail(f"--only: unknown experiment(s) {', '.join(unknown)}; known: "
-                  f"{', '.join(n.removeprefix('thesis/') for n in names)}")
-        names = [f"thesis/{w}" for w in wanted]
-    out_dir.mkdir(parents=True, exist_ok=True)
-    results = []
+    try:
+        names = rp.select(only)
+    except ValueError as e:
+        _fail(str(e))
+    if jobs < 1:
+        _fail(f"--jobs: must be at least 1, got {jobs}")
+    jobs = min(jobs, len(names))
+    formats = ("png", "pdf") if pdf else ("png",)
     with _progress() as bar:
-        overall = bar.add_task("reproduce", total=len(names), info="")
-        for name in names:
-            sc = load_scenario(name)
-            t0 = time.perf_counter()
-            task = bar.add_task(f"  {name}", total=1.0, info="")
-            summary = run_one(sc, out_dir / name.removeprefix("thesis/"),
-                              ("png", "pdf") if pdf else ("png",),
-                              progress=lambda f, task=task: bar.update(task, completed=f))
-            bar.remove_task(task)
-            wall = time.perf_counter() - t0
-            claims = summary["claims"]
-            ok = sum(c["status"] != "fail" for c in claims)
-            bar.console.print(f"{name:24s} {summary['timing']['simulated_s']:6.1f} s simulated "
-                              f"{wall:7.2f} s wall  claims {ok}/{len(claims)}",
-                              markup=False, highlight=False)
-            results.append((sc, summary))
-            bar.advance(overall)
-    write_report(results, out_dir)
-    failed = sum(c["status"] == "fail" for _, s in results for c in s["claims"])
-    total = sum(len(s["claims"]) for _, s in results)
-    out.print(f"{total - failed}/{total} claims hold (or are documented errata); report: "
-              f"{out_dir / 'report.html'}", markup=False, highlight=False)
-    if failed:
-        raise typer.Exit(1)
+        overall = bar.add_task(f"reproduce ({jobs} jobs)", total=len(names), info="")
+        current = {}
 
+        def progress(name, fraction):
+            if name not in current:
+                current[name] = bar.add_task(f"  {name}", total=1.0, info="")
+            bar.update(current[name], completed=fraction)
+
+        def done(o: rp.Outcome):
+            if o.name in current:
+                bar.remove_task(current.pop(o.name))
+            claims = o.summary["claims"]
+            ok = sum(c["status"] != "fail" for c in claims)
+            bar.console.print(f"{o.name:16s} {o.summary['timing']['simulated_s']:6.1f} s "
+                              f"simulated {o.wall_s:7.2f} s wall  claims {ok}/{len(claims)}"
+                              + ("" if o.summary["status"]["ok"] else
+                                 f"  ({o.summary['status']['message']})"),
+                              markup=False, highlight=False)
+            bar.advance(overall)
+
+        outcomes = rp.run_all(names, out_dir, jobs, formats, animate, done, progress)
+        bar.update(overall, description="report")
+        counts = rp.finish(outcomes, out_dir, formats)
+    total = sum(counts.values())
+    out.print(f"{total - counts['fail']}/{total} claims hold ({counts['erratum']} documented "
+              f"errata); report: {out_dir / 'report.html'}", markup=False, highlight=False)
+    if counts["fail"]:
+        raise typer.Exit(1)

@@ -22,25 +22,50 @@ def _claims_rows(name, claims):
     return [{"experiment": name, **c} for c in claims]
 
 
-def write_report(results, out_dir: Path) -> Path:
-    """Write ``report.html`` and ``claims.json`` for ``[(scenario, summary), ...]``."""
+def _img(path: Path, alt: str) -> str:
+    kind = "gif" if path.suffix == ".gif" else "png"
+    data = base64.b64encode(path.read_bytes()).decode()
+    return f"<img alt='{html.escape(alt)}' src='data:image/{kind};base64,{data}'>"
+
+
+def _counts(claims) -> dict:
+    return {k: sum(c["status"] == k for c in claims) for k in ("pass", "fail", "erratum")}
+
+
+def write_report(results, out_dir: Path, extra_figures=()) -> dict:
+    """Write ``report.html`` and ``claims.json`` for ``[(scenario, summary, wall_s), ...]``
+    (``extra_figures``: PNGs not tied to a run, e.g. Figs. 2.2-2.3). Returns the claim
+    counts {"pass", "fail", "erratum"}."""
     out_dir = Path(out_dir)
-    rows = [r for sc, s in results for r in _claims_rows(sc.name, s["claims"])]
-    counts = {k: sum(r["status"] == k for r in rows) for k in ("pass", "fail", "erratum")}
+    rows = [r for sc, s, _ in results for r in _claims_rows(sc.name, s["claims"])]
+    counts = _counts(rows)
     _atomic_write(out_dir / "claims.json", json.dumps({"counts": counts, "claims": rows},
                                                       indent=2))
     parts = [f"<h1>cooplift: thesis reproduction</h1><p>{len(results)} experiments, "
              f"{len(rows)} claims: <span class=pass>{counts['pass']} pass</span>, "
              f"<span class=erratum>{counts['erratum']} erratum</span>, "
-             f"<span class=fail>{counts['fail']} fail</span>.</p>"]
-    for sc, s in results:
+             f"<span class=fail>{counts['fail']} fail</span>.</p>",
+             "<table><tr><th>experiment</th><th>title</th><th>claims pass / erratum / fail</th>"
+             "<th>simulated</th><th>wall (run, figures)</th></tr>"]
+    for sc, s, wall in results:
+        c = _counts(s["claims"])
+        parts.append(f"<tr><td><a href='#{html.escape(sc.name)}'>{html.escape(sc.name)}</a></td>"
+                     f"<td>{html.escape(sc.title)}</td><td>{c['pass']} / {c['erratum']} / "
+                     f"{c['fail']}</td><td>{s['timing']['simulated_s']:.1f} s</td>"
+                     f"<td>{wall:.1f} s</td></tr>")
+    parts.append("</table>")
+    if extra_figures:
+        parts.append("<h2>Chapter 2: rotations</h2><div class=figs>"
+                     + "".join(_img(Path(p), Path(p).stem) for p in extra_figures) + "</div>")
+    for sc, s, wall in results:
         exp_dir = out_dir / sc.name.removeprefix("thesis/")
         t = s["timing"]
         parts.append(f"<h2 id='{html.escape(sc.name)}'>{html.escape(sc.name)}: "
                      f"{html.escape(sc.title)}</h2><p>{html.escape(sc.description)}</p>")
         parts.append(f"<p>Status: {html.escape(s['status']['message'])}. "
                      f"{t['simulated_s']:.1f} s simulated in {t['wall_s']:.3f} s "
-                     f"(compile/load {t['compile_s']:.2f} s, {t['steps']} steps).</p>")
+                     f"(compile/load {t['compile_s']:.2f} s, {t['steps']} steps); "
+                     f"{wall:.1f} s with figures.</p>")
         parts.append("<table><tr><th>claim</th><th>thesis value</th><th>measured</th>"
                      "<th>tolerance</th><th>status</th></tr>")
         for c in s["claims"]:
@@ -53,16 +78,14 @@ def write_report(results, out_dir: Path) -> Path:
                                               indent=1))
                      + "</pre></details><div class=figs>")
         for number in sc.figures:
-            png = exp_dir / f"fig-{number}.png"
-            if png.exists():
-                data = base64.b64encode(png.read_bytes()).decode()
-                parts.append(f"<img alt='Fig. {number}' src='data:image/png;base64,{data}'>")
+            for path in (exp_dir / f"fig-{number}.png", exp_dir / f"anim-{number}.gif"):
+                if path.exists():
+                    parts.append(_img(path, f"Fig. {number}"))
         parts.append("</div>")
     page = ("<!doctype html><html><head><meta charset=utf-8><title>cooplift reproduction"
             f"</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
-    path = out_dir / "report.html"
-    _atomic_write(path, page)
-    return path
+    _atomic_write(out_dir / "report.html", page)
+    return counts
 
 
 def _atomic_write(path: Path, text: str) -> None:

@@ -245,18 +245,23 @@ def _snapshots(traj, spec, times=None):
     return fig
 
 
+def save_figure(fig, out_dir: Path, number: str, formats=("png",)) -> list[Path]:
+    """Save one figure as ``fig-<number>.<fmt>``, each under a temporary name first, and close
+    it."""
+    written = []
+    for fmt in formats:
+        path = Path(out_dir) / f"fig-{number}.{fmt}"
+        tmp = path.with_name(f".{path.name}.part")
+        fig.savefig(tmp, format=fmt, dpi=110)
+        os.replace(tmp, path)
+        written.append(path)
+    plt.close(fig)
+    return written
+
+
 def save_figures(traj, numbers, out_dir: str | Path, formats=("png",)) -> list[Path]:
-    """Save figures as ``fig-<number>.<fmt>``, each written under a temporary name first."""
+    """Save the thesis figures ``numbers`` of ``traj`` (see :func:`save_figure`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    written = []
-    for number in numbers:
-        fig = figure(traj, number)
-        for fmt in formats:
-            path = out_dir / f"fig-{number}.{fmt}"
-            tmp = path.with_name(f".{path.name}.part")
-            fig.savefig(tmp, format=fmt, dpi=110)
-            os.replace(tmp, path)
-            written.append(path)
-        plt.close(fig)
-    return written
+    return [path for number in numbers
+            for path in save_figure(figure(traj, number), out_dir, number, formats)]

@@ -1,0 +1,117 @@
+"""Reproduce the thesis: run its experiments (in parallel processes), write every figure, the
+animations, ``report.html`` and ``claims.json`` (the main job, ``cooplift reproduce``)."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Callable, NamedTuple, Optional
+
+PREFIX = "thesis/"
+
+
+class Outcome(NamedTuple):
+    """One finished experiment: its name, summary (summary.json) and wall time (s)."""
+
+    name: str
+    summary: dict
+    wall_s: float
+
+
+def experiments() -> list[str]:
+    """Every built-in thesis experiment, e.g. ``["3.2.2", "3.2.3", ...]``."""
+    from .scenario import builtin_names  # noqa: PLC0415
+
+    return [n.removeprefix(PREFIX) for n in builtin_names() if n.startswith(PREFIX)]
+
+
+def select(only: Optional[str]) -> list[str]:
+    """The experiments named by ``--only`` ("4.2.5,5.5.3-b"), or all; ValueError names the
+    unknown ones."""
+    known = experiments()
+    if not only:
+        return known
+    wanted = [w.strip() for w in only.split(",") if w.strip()]
+    unknown = [w for w in wanted if w not in known]
+    if unknown or not wanted:
+        raise ValueError(f"--only: unknown experiment(s) {', '.join(unknown) or '(none given)'}; "
+                         f"known: {', '.join(known)}")
+    return wanted
+
+
+def write_json(path: Path, data) -> None:
+    """Write JSON under a temporary name, renamed when complete."""
+    tmp = path.with_name(f".{path.name}.part")
+    tmp.write_text(json.dumps(data, indent=2, default=float))
+    os.replace(tmp, path)
+
+
+def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
+               progress: Optional[Callable[[float], None]] = None) -> dict:
+    """Simulate a scenario; write trajectory.npz, summary.json, its figures (and, with
+    ``animate``, a GIF of each 3D snapshot figure) to ``out_dir``. Returns the summary."""
+    from .plot import FIGURES, save_figures  # noqa: PLC0415
+    from .plot.animate import ANIMATED, save_animation  # noqa: PLC0415
+    from .simulate import simulate  # noqa: PLC0415
+
+    traj = simulate(sc, progress=progress)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    traj.save(out_dir / "trajectory.npz")
+    summary = traj.summary()
+    write_json(out_dir / "summary.json", summary)
+    save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
+    if animate:
+        for number in (f for f in sc.figures if f in ANIMATED):
+            save_animation(traj, out_dir / f"anim-{number}.gif")
+    return summary
+
+
+def _experiment(name: str, out_dir: Path, formats, animate: bool, progress=None) -> Outcome:
+    from .scenario import load_scenario  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    summary = run_to_dir(load_scenario(PREFIX + name), out_dir / name, formats, animate, progress)
+    return Outcome(name, summary, time.perf_counter() - t0)
+
+
+def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
+            animate: bool = False, on_done: Optional[Callable[[Outcome], None]] = None,
+            on_progress: Optional[Callable[[str, float], None]] = None) -> list[Outcome]:
+    """Run the experiments ``names`` with ``jobs`` worker processes (1: in this process, with
+    per-experiment progress through ``on_progress(name, fraction)``); ``on_done`` is called as
+    each finishes. Returns the outcomes in the order of ``names``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    done: dict[str, Outcome] = {}
+    if jobs == 1:
+        for name in names:
+            report = (lambda f, name=name: on_progress(name, f)) if on_progress else None
+            done[name] = _experiment(name, out_dir, formats, animate, report)
+            if on_done:
+                on_done(done[name])
+    else:
+        # spawn, not fork: the parent runs a progress thread and numba's threads
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            futures = [pool.submit(_experiment, n, out_dir, formats, animate) for n in names]
+            for fut in as_completed(futures):
+                outcome = fut.result()
+                done[outcome.name] = outcome
+                if on_done:
+                    on_done(outcome)
+    return [done[n] for n in names]
+
+
+def finish(outcomes: list[Outcome], out_dir: Path, formats=("png",)) -> dict:
+    """Write the Ch. 2 rotation figures, ``report.html`` and ``claims.json``; return the
+    claim counts {"pass", "fail", "erratum"}."""
+    from .plot.euler import save_rotation_figures  # noqa: PLC0415
+    from .report import write_report  # noqa: PLC0415
+    from .scenario import load_scenario  # noqa: PLC0415
+
+    rotation = save_rotation_figures(out_dir / "2", formats)
+    results = [(load_scenario(PREFIX + o.name), o.summary, o.wall_s) for o in outcomes]
+    return write_report(results, out_dir, rotation)

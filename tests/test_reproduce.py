@@ -1,0 +1,108 @@
+"""`cooplift reproduce`: the files, the claims table, and the report rendered in headless
+Chromium (Debian's chromium and chromium-driver, installed by scripts/setup-test.sh)."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from cooplift.reproduce import experiments, select
+
+CHROMEDRIVER = shutil.which("chromedriver")
+CHROMIUM = shutil.which("chromium")
+
+
+def cooplift(*args):
+    return subprocess.run([sys.executable, "-m", "cooplift", *args], capture_output=True,
+                          text=True, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    r = cooplift("reproduce", "--only", "3.2.2", "--out", str(out), "--jobs", "1")
+    assert r.returncode == 0, r.stderr
+    assert "3.2.2" in r.stderr and "claims 11/11" in r.stderr
+    return out
+
+
+def test_reproduce_writes_figures_summary_claims_and_report(report_dir):
+    exp = report_dir / "3.2.2"
+    assert sorted(p.name for p in exp.glob("fig-*.png")) == [f"fig-3.{k}.png" for k in range(1, 7)]
+    assert sorted(p.name for p in (report_dir / "2").glob("*.png")) == ["fig-2.2.png",
+                                                                        "fig-2.3.png"]
+    claims = json.loads((report_dir / "claims.json").read_text())
+    assert claims["counts"] == {"pass": 11, "fail": 0, "erratum": 0}
+    summary = json.loads((exp / "summary.json").read_text())
+    assert [c["name"] for c in claims["claims"]] == [c["name"] for c in summary["claims"]]
+    row = claims["claims"][0]
+    assert row["experiment"] == "thesis/3.2.2"
+    assert {"expected", "measured", "tolerance", "status"} <= set(row)
+    assert all(abs(c["measured"] - c["expected"]) <= c["tolerance"] for c in claims["claims"]
+               if c["status"] == "pass")
+    assert not list(report_dir.rglob("*.part*"))   # every file renamed into place
+
+
+@pytest.mark.skipif(not (CHROMEDRIVER and CHROMIUM) and os.environ.get("CI") != "true",
+                    reason="chromium/chromedriver not installed (scripts/setup-test.sh)")
+def test_report_renders_in_headless_chromium_with_every_image_loaded(report_dir):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                 "--window-size=1200,900"):
+        opts.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    try:
+        driver.get((report_dir / "report.html").as_uri())
+        images = driver.execute_script(
+            "return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
+        # the six figures of 3.2.2 and Figs. 2.2-2.3
+        assert len(images) == 8
+        assert all(done and width > 100 for _, done, width in images), images
+        text = driver.find_element("tag name", "body").text
+        assert "11 pass" in text and "0 fail" in text
+        rows = driver.find_elements("css selector", "td.pass")
+        assert len(rows) == 11
+        shot = report_dir / "report.png"
+        assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
+    finally:
+        driver.quit()
+
+
+def test_bad_arguments_exit_2_and_write_nothing(tmp_path):
+    out = tmp_path / "r"
+    for args, message in ((["--only", "9.9"], "--only: unknown experiment(s) 9.9"),
+                          (["--jobs", "0"], "--jobs: must be at least 1")):
+        r = cooplift("reproduce", "--out", str(out), *args)
+        assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_selection_names_unknown_experiments():
+    assert select(None) == experiments() and "4.2.5" in experiments()
+    assert select(" 4.2.5 ,3.2.2") == ["4.2.5", "3.2.2"]
+    with pytest.raises(ValueError, match="unknown experiment"):
+        select("4.2.5,nope")
+
+
+def test_animation_has_one_frame_per_instant_and_follows_the_payload(tmp_path):
+    from PIL import Image
+
+    import cooplift as cl
+    from cooplift.plot.animate import save_animation
+
+    sc = cl.scenario.variant(cl.load_scenario("thesis/4.2.6"), {"simulation.t_final": 3.0})
+    path = save_animation(cl.simulate(sc), tmp_path / "anim.gif", frames=12, fps=6)
+    with Image.open(path) as im:
+        assert im.n_frames == 12 and im.info["duration"] == pytest.approx(1000 / 6, abs=10)  # GIF: 10 ms units
+        first, last = im.convert("RGB").tobytes(), None
+        im.seek(11)
+        last = im.convert("RGB").tobytes()
+    assert first != last
+    assert not list(tmp_path.glob("*.part*"))
