@@ -21,6 +21,7 @@ from . import references, system
 from .control.attitude import PD_CORRECTED, PD_PRINTED
 from .geometry import euler_to_R
 from .models import contact
+from .models import manipulator as am_model
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -208,6 +209,70 @@ class AgentDefaults(_Model):
     inertia: Annotated[list[Pos], Field(min_length=3, max_length=3)] = [0.0820, 0.0845, 0.1377]
 
 
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+_COLUMNS = {"phi": 3, "eta1": 6, "eta2": 7}   # q-index of the third coordinate of (6.53)
+
+
+class Manipulator(_Model):
+    """The agents are aerial manipulators (Ch. 6), quadrotors with a two-link arm whose end
+    effector touches the payload, driven at the kinematic level (6.52)-(6.54): the attitude and
+    force blocks of the scenario do not apply; ``agents[].q0`` gives each initial configuration.
+
+    ``joint_axes``: "x,x" (6.1.1), "x,y" (6.4.1), "-x,-x" (the axes that make 6.4.2's printed
+    q(0) touch the payload), any two of x, y, z with an optional sign, or two unit vectors
+    (a_1 in the body frame, a_2 in the link-1 frame). ``q0_order``: "thesis" reads q0 as (6.1)
+    prints it, [x, y, z, psi, theta, phi, eta_1, eta_2]; "project" as [x, y, z, phi, theta, psi,
+    eta_1, eta_2]. ``redundancy``: the coordinate the partial inverse moves besides x_c and y_c
+    (the thesis: the roll phi).
+    """
+
+    quadrotor_mass: Pos = 5.0                       # m_b (kg), 6.4.1
+    quadrotor_inertia: Annotated[list[Pos], Field(min_length=3, max_length=3)] = [
+        0.0820, 0.0845, 0.1377]                     # (kg m^2), not given in Ch. 6
+    link_masses: Annotated[list[Pos], Field(min_length=2, max_length=2)] = [0.5, 0.5]
+    link_lengths: Annotated[list[Pos], Field(min_length=2, max_length=2)] = [0.2, 0.2]
+    joint_axes: Union[str, Annotated[list[Vec3], Field(min_length=2, max_length=2)]] = "x,x"
+    joint_offset: Vec3 = [0.0, 0.0, 0.0]            # P_c1: joint 1 in the body frame (m)
+    gain: Pos = 0.1                                 # K_i of (6.52) (m/(N s))
+    q0_order: Literal["thesis", "project"] = "thesis"
+    redundancy: Literal["phi", "eta1", "eta2"] = "phi"
+    singular_threshold: Pos = am_model.SINGULAR_THRESHOLD   # on sigma_min of (6.53) (m/rad)
+
+    @field_validator("joint_axes")
+    @classmethod
+    def _axes(cls, v):
+        if not isinstance(v, str):
+            return v
+        names = [a.strip() for a in v.split(",")]
+        if len(names) != 2:
+            raise ValueError(f"'{v}' must name two axes, e.g. \"x,x\", \"x,y\" or \"-x,-x\"")
+        axes = []
+        for a in names:
+            sign, key = (-1.0, a[1:]) if a.startswith("-") else (1.0, a.lstrip("+"))
+            if key not in _AXES:
+                raise ValueError(f"unknown axis '{a}' (use x, y, z with an optional sign, or "
+                                 "two unit vectors)")
+            axes.append([sign * c + 0.0 for c in _AXES[key]])
+        return axes
+
+    @model_validator(mode="after")
+    def _physical(self):
+        self.params(9.81)   # the model's own checks: unit axes, no joint along its link, ...
+        return self
+
+    def params(self, g: float) -> am_model.ManipulatorParams:
+        return am_model.ManipulatorParams(
+            m_b=self.quadrotor_mass, I_b=tuple(self.quadrotor_inertia),
+            m_links=tuple(self.link_masses), l_links=tuple(self.link_lengths),
+            joint_axes=tuple(map(tuple, self.joint_axes)), p_c1=tuple(self.joint_offset), g=g)
+
+    def q0(self, agent: "Agent") -> np.ndarray:
+        """Agent's initial q in the project's order."""
+        if self.q0_order == "thesis":
+            return am_model.q_from_thesis_order(agent.q0)
+        return np.array(agent.q0, dtype=float)
+
+
 class Agent(_Model):
     mass: Optional[Pos] = None
     inertia: Optional[Annotated[list[Pos], Field(min_length=3, max_length=3)]] = None
@@ -215,6 +280,7 @@ class Agent(_Model):
     squeeze: Annotated[Reference, Field(default_factory=list)]
     mass_estimate: Annotated[float, Field(ge=0)] = 0.0   # M_hat_i(0) (kg)
     euler: Vec3 = [0.0, 0.0, 0.0]                 # initial (phi, theta, psi) (rad)
+    q0: Optional[Annotated[list[float], Field(min_length=8, max_length=8)]] = None  # Ch. 6
 
     _refs = field_validator("squeeze", mode="before")(lambda v: _terms(v))
 
@@ -253,6 +319,7 @@ class Scenario(_Model):
     control: Control = Control()
     attitude: Attitude = Attitude()
     agent: AgentDefaults = AgentDefaults()
+    manipulator: Optional[Manipulator] = None
     agents: Annotated[list[Agent], Field(min_length=1)]
     claims: list[Claim] = []
 
@@ -278,6 +345,14 @@ class Scenario(_Model):
         if self.control.estimation.graph is not None:
             from .graph import laplacian  # noqa: PLC0415 (graph imports this module's types)
             laplacian(self.control.estimation.graph, n)
+        for i, a in enumerate(self.agents):
+            if self.manipulator is not None and a.q0 is None:
+                raise ValueError(f"agents.{i}.q0: required for aerial manipulators "
+                                 "([manipulator] is set): 8 initial coordinates")
+            if self.manipulator is None and a.q0 is not None:
+                raise ValueError(f"agents.{i}.q0: only for aerial manipulators (add [manipulator])")
+            if a.q0 is not None and abs(np.cos(self.manipulator.q0(a)[4])) < 1e-3:
+                raise ValueError(f"agents.{i}.q0: pitch theta at gimbal lock (|cos theta| < 1e-3)")
         for c in self.claims:
             if isinstance(c.agent, int) and c.agent > n:
                 raise ValueError(f"claims: agent {c.agent} of claim '{c.name}' is not in 1..{n}")
@@ -406,7 +481,10 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     n = sc.n
     att = {"ideal": system.ATT_IDEAL, "pd": system.ATT_PD,
            "geometric": system.ATT_GEOMETRIC}[sc.attitude.loop]
-    na = system.agent_states(att)
+    arm_spec = sc.manipulator
+    if arm_spec is not None:   # kinematic-level aerial manipulators: no attitude loop
+        att = system.ATT_IDEAL
+    na = system.agent_states(att) if arm_spec is None else system.AM_STATES
     masses = np.array([a.mass or sc.agent.mass for a in sc.agents])
     inertia = np.array([a.inertia or sc.agent.inertia for a in sc.agents], dtype=float)
     law = system.LAW_KNOWN if sc.control.law == "known" else system.LAW_ADAPTIVE
@@ -441,11 +519,21 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         thrust_mode=0 if att_c.thrust == "norm" else 1, thrust_clip=int(att_c.thrust_clip),
         heading_rate=att_c.heading_rate, feedforward=int(att_c.feedforward == "exact"),
         max_speed=sc.simulation.max_speed,
+        plant=system.PLANT_QUADROTOR if arm_spec is None else system.PLANT_AM_KINEMATIC,
+        arm=np.tile(arm_spec.params(sc.simulation.gravity).to_array(), (n, 1))
+        if arm_spec else np.zeros((n, am_model.N_PARAMS)),
+        arm_gain=np.full(n, arm_spec.gain if arm_spec else 0.0),
+        arm_column=_COLUMNS[arm_spec.redundancy] if arm_spec else 0,
+        arm_threshold=arm_spec.singular_threshold if arm_spec else 0.0,
     )
     y0 = np.zeros(system.state_size(p))
     x_c = np.array(sc.payload.position, dtype=float)
     for i, a in enumerate(sc.agents):
         b = i * na
+        if arm_spec is not None:
+            y0[b + system.AM_Q:b + system.AM_Q + 8] = arm_spec.q0(a)
+            y0[b + system.AM_MHAT] = a.mass_estimate
+            continue
         y0[b + system.X:b + system.X + 3] = x_c + a.attachment   # undeformed: x_i(0) = a_i(0)
         y0[b + system.V:b + system.V + 3] = sc.payload.velocity
         y0[b + system.MHAT] = a.mass_estimate

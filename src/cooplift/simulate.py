@@ -23,6 +23,10 @@ _FAILURES = {
                         "diverging run)"),
     system.ATTITUDE_UNDEFINED: ("F_cmd", "the desired attitude is undefined: |F| is near zero "
                                 "(value 1) or b1d is parallel to F (value 2), section 2.6.4"),
+    system.SINGULAR_JACOBIAN: ("sigma_min", "the partial Jacobian (6.53) of the aerial "
+                               "manipulator is near singular: its smallest singular value fell "
+                               "below manipulator.singular_threshold, so (6.54) would ask for "
+                               "unbounded rates"),
 }
 
 N_CHUNKS = 10

@@ -16,6 +16,14 @@ State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
           or R_i row by row (9) and the body rate Omega_i (rad/s) (geometric, (2.25)-(2.27))
 
 then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)].
+
+Aerial manipulators at the kinematic level (``plant = PLANT_AM_KINEMATIC``, Ch. 6) have their
+own agent layout, ``na = AM_STATES = 9``:
+
+    [0:8] q_i = [x_c, y_c, z_c (m), phi, theta, psi, eta_1, eta_2 (rad)] (6.1, project order)
+    [8]   M_hat_i payload-mass estimate (kg)
+
+and the end effector x_i = k(q_i) (6.13) and its velocity (6.52) are computed, not integrated.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from .control.allocation import attitude_rates, force_to_attitude
 from .control.attitude import pd_torque
 from .control import geometric as geo
 from .control.force import commanded_force, mass_estimate_rate
+from .control import manipulator as am
 from . import vec3 as v3
 from .geometry import E3, R_to_euler, euler_to_R, gimbal_margin, psi_thesis
 from .models import contact
@@ -45,10 +54,15 @@ LAW_KNOWN, LAW_ADAPTIVE = 0, 1
 # Agent state offsets
 X, V, MHAT, ATT = 0, 3, 6, 7
 PAYLOAD_STATES = 6
+# Plants: quadrotors (2.8)-(2.9) with an attitude loop, or aerial manipulators driven at the
+# kinematic level (6.52)-(6.54), whose agent state is q_i (8) and M_hat_i
+PLANT_QUADROTOR, PLANT_AM_KINEMATIC = 0, 1
+AM_Q, AM_MHAT, AM_STATES = 0, 8, 9
 
 # Status codes written by evaluate() and reported by the integrator
 OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT, ATTITUDE_UNDEFINED = (
     0, 1, 2, 3, 4, 5, 6)
+SINGULAR_JACOBIAN = 7   # the partial Jacobian (6.53) of an aerial manipulator is near singular
 
 
 class Signal(NamedTuple):
@@ -88,6 +102,13 @@ AGENT_SIGNALS = (
     Signal("R_des_accel", "1/s^2", 9, "its second derivative (2.47), rows; geometric only"),
     Signal("Omega_des", "rad/s", 3, "desired body rate Omega_i^d (2.29); geometric loop only"),
     Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
+    # aerial manipulators (Ch. 6); NaN for quadrotors
+    Signal("q", "m, rad", 8, "generalized coordinates q_i (6.1), order x_c, y_c, z_c, phi, "
+           "theta, psi, eta_1, eta_2"),
+    Signal("q_rate", "m/s, rad/s", 8, "q_i' from the partial inverse (6.54)"),
+    Signal("joint_angles", "rad", 2, "arm joint angles eta_1, eta_2"),
+    Signal("arm_points", "m", 9, "joint 1, joint 2 and end effector, inertial (rows of 3)"),
+    Signal("sigma_min", "m/rad", 1, "smallest singular value of the partial Jacobian (6.53)"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -134,6 +155,8 @@ S_EUL, S_EULD, S_EULD1, S_EULE, S_TAU, S_MH, S_MH1, S_XI, S_FE, S_PSI, S_SQ = (
                               "M_hat", "M_hat_rate", "xi", "f_error", "psi_att", "squeeze"))
 S_R, S_RD, S_RD1, S_RD2, S_OMD = (
     AGENT_OFFSET[k] for k in ("R", "R_des", "R_des_rate", "R_des_accel", "Omega_des"))
+S_Q, S_QD, S_JA, S_ARM, S_SIG = (
+    AGENT_OFFSET[k] for k in ("q", "q_rate", "joint_angles", "arm_points", "sigma_min"))
 G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("t_ref", "v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
 
@@ -167,6 +190,12 @@ class Params(NamedTuple):
     heading_rate: float       # b1d = [cos(w t), sin(w t), 0], w in rad/s (2.33: w = pi)
     feedforward: int          # 1: exact Omega_d, Omega_d' (2.29), (2.31); 0: both zero
     max_speed: float          # any speed above this stops the run (m/s)
+    # aerial manipulators (Ch. 6); placeholders for quadrotors
+    plant: int                # PLANT_QUADROTOR | PLANT_AM_KINEMATIC
+    arm: np.ndarray           # (N, manipulator.N_PARAMS) arm parameters, models/manipulator.py
+    arm_gain: np.ndarray      # (N,) K_i of (6.52) (m/(N s))
+    arm_column: int           # third coordinate of the partial inverse (6.53), index in q
+    arm_threshold: float      # smallest admissible sigma_min of (6.53) (m/rad)
 
 
 def agent_param(p: Params, name: str) -> np.ndarray:
@@ -288,6 +317,87 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
+    """Aerial manipulators at the kinematic level carrying the point-mass payload (6.46)-(6.54).
+
+    End effector x_i = k(q_i) (6.13); contact force f_i (2.3)-(2.4); setpoint f_hat_i^d =
+    squeeze_i + s(t) M_hat_i g e3 (6.48, not 6.4.2's 0.5 M_hat g: DESIGN.md section 6);
+    x_i' = K_i (f_hat_i^d - f_i) + v^d (6.52); M_hat_i' = -gamma_i (x_i' - v^d)^T e3 (6.46 with
+    the sign the proof needs, or as printed by ``est_sign``); q_i' by the partial inverse
+    (6.53)-(6.54), which moves only x_c, y_c and q[arm_column]. A partial Jacobian whose
+    smallest singular value is below ``arm_threshold`` stops the run (SINGULAR_JACOBIAN).
+    """
+    n, na, g = p.n, p.na, p.g
+    A, P = p.agent, p.arm
+    pay = n * na
+    tb = n * NS_AGENT
+    x_c, v_c = _get3(y, pay), _get3(y, pay + 3)
+    col = p.arm_column
+    fs = (0.0, 0.0, 0.0)
+    for i in range(n):
+        b, o = i * na, i * NS_AGENT
+        x, j1, j2, c = am.kinematics(P, i, y, b + AM_Q, col)
+        z = deformation(x, x_c, _at3(A, i, P_R))
+        f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
+        fs = v3.add(fs, f)
+        M_hat = y[b + AM_MHAT]
+        lift = M_hat * g if p.law == LAW_ADAPTIVE else p.M_c / n * g
+        sq, sq1 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3)
+        f_d = (sq[0], sq[1], sq[2] + s * lift)
+        x_dot = am.ee_velocity(p.arm_gain[i], f_d, f, v_d)
+        dM = 0.0
+        if p.law == LAW_ADAPTIVE:
+            consensus = 0.0
+            for j in range(n):
+                consensus += p.laplacian[i, j] * y[j * na + AM_MHAT]
+            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, x_dot[2] - v_d[2], consensus)
+        u, sigma = am.partial_inverse(c, x_dot)
+        if not sigma >= p.arm_threshold:
+            _fail(status, SINGULAR_JACOBIAN, i, sigma)
+        for k in range(AM_MHAT):
+            dydt[b + k] = 0.0
+        dydt[b + AM_Q], dydt[b + AM_Q + 1], dydt[b + AM_Q + col] = u[0], u[1], u[2]
+        dydt[b + AM_MHAT] = dM
+        speed = v3.norm(x_dot)
+        if not speed <= p.max_speed:
+            _fail(status, BOUND if speed > p.max_speed else NONFINITE, i, speed)
+        if log:
+            _put3(sig, o + S_X, x)
+            _put3(sig, o + S_V, x_dot)
+            _put3(sig, o + S_Z, z)
+            _put3(sig, o + S_F, f)
+            _put3(sig, o + S_FD, f_d)
+            _put3(sig, o + S_FD1, (sq1[0], sq1[1], sq1[2] + s1 * lift + s * dM * g))
+            sig[o + S_MH] = M_hat
+            sig[o + S_MH1] = dM
+            for k in range(3):
+                sig[o + S_XI + k] = x_dot[k] - v_d[k]
+                sig[o + S_FE + k] = f[k] - f_d[k]
+            for k in range(AM_MHAT):
+                sig[o + S_Q + k] = y[b + AM_Q + k]
+                sig[o + S_QD + k] = dydt[b + AM_Q + k]
+            sig[o + S_JA], sig[o + S_JA + 1] = y[b + AM_Q + 6], y[b + AM_Q + 7]
+            Phi = (y[b + AM_Q + 3], y[b + AM_Q + 4], y[b + AM_Q + 5])
+            _put3(sig, o + S_EUL, Phi)
+            R = _rows(euler_to_R(np.array(Phi)))
+            for r in range(3):
+                _put3(sig, o + S_R + 3 * r, R[r])
+            _put3(sig, o + S_ARM, j1)
+            _put3(sig, o + S_ARM + 3, j2)
+            _put3(sig, o + S_ARM + 6, x)
+            sig[o + S_SIG] = sigma
+    a_c = point_mass_acceleration(fs, p.M_c, g)
+    _put3(dydt, pay, v_c)
+    _put3(dydt, pay + 3, a_c)
+    if log:
+        _put3(sig, tb + G_XC, x_c)
+        _put3(sig, tb + G_VC, v_c)
+        _put3(sig, tb + G_AC, a_c)
+        _put3(sig, tb + G_FS, fs)
+        sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate(t, y, p, dydt, sig, status, log):
     """State derivative ``dydt`` and signal row ``sig`` of the closed loop at time ``t``.
 
@@ -307,6 +417,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
     sh, sh1, sh2 = _get3(sig, tb + G_SH), _get3(sig, tb + G_SH + 3), _get3(sig, tb + G_SH + 6)
     s, s1 = sh[0], sh1[0]
     share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
+    if p.plant == PLANT_AM_KINEMATIC:
+        _manipulators(y, p, dydt, sig, status, log, v_d, s, s1)
+        return
 
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
@@ -466,6 +579,8 @@ def lyapunov(y, p, sig, s):
     pay = n * na
     share = p.M_c / n
     vd = _get3(sig, n * NS_AGENT + G_VD)
+    kinematic = p.plant == PLANT_AM_KINEMATIC   # agents without kinetic energy of their own
+    mhat = AM_MHAT if kinematic else MHAT
     V1 = 0.0
     for i in range(n):
         o = i * NS_AGENT
@@ -476,11 +591,12 @@ def lyapunov(y, p, sig, s):
         V1 += contact.potential(kind, b, q, z) - contact.potential(kind, b, q, z_d)
         for j in range(3):
             V1 -= f_true[j] * (z[j] - z_d[j])
-            V1 += 0.5 * p.agent[i, P_M] * (y[i * na + V + j] - vd[j]) ** 2
+            if not kinematic:
+                V1 += 0.5 * p.agent[i, P_M] * (y[i * na + V + j] - vd[j]) ** 2
     for j in range(3):
         V1 += 0.5 * p.M_c * (y[pay + 3 + j] - vd[j]) ** 2
     V2 = 0.0
     if p.law == LAW_ADAPTIVE:
         for i in range(n):
-            V2 += 0.5 * g * (y[i * na + MHAT] - share) ** 2 / p.agent[i, P_GAIN]
+            V2 += 0.5 * g * (y[i * na + mhat] - share) ** 2 / p.agent[i, P_GAIN]
     return V1, V2
