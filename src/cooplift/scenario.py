@@ -231,16 +231,17 @@ class Manipulator(_Model):
         0.0820, 0.0845, 0.1377]                     # (kg m^2), not given in Ch. 6
     link_masses: Annotated[list[Pos], Field(min_length=2, max_length=2)] = [0.5, 0.5]
     link_lengths: Annotated[list[Pos], Field(min_length=2, max_length=2)] = [0.2, 0.2]
-    joint_axes: Union[str, Annotated[list[Vec3], Field(min_length=2, max_length=2)]] = "x,x"
+    joint_axes: Annotated[list[Vec3], Field(min_length=2, max_length=2)] = "x,x"
     joint_offset: Vec3 = [0.0, 0.0, 0.0]            # P_c1: joint 1 in the body frame (m)
     gain: Pos = 0.1                                 # K_i of (6.52) (m/(N s))
     q0_order: Literal["thesis", "project"] = "thesis"
     redundancy: Literal["phi", "eta1", "eta2"] = "phi"
     singular_threshold: Pos = am_model.SINGULAR_THRESHOLD   # on sigma_min of (6.53) (m/rad)
 
-    @field_validator("joint_axes")
+    @field_validator("joint_axes", mode="before")
     @classmethod
     def _axes(cls, v):
+        """A name such as "x,-y" becomes two unit vectors; vectors pass on to the schema."""
         if not isinstance(v, str):
             return v
         names = [a.strip() for a in v.split(",")]

@@ -99,6 +99,23 @@ FIGURES: dict[str, Spec] = {
                  "roll phi (deg)", DEG),
     "4.25": Spec("agents", "euler", "Desired and actual pitch angles", 1, "euler_des",
                  "pitch theta (deg)", DEG),
+    # Chapter 6: aerial manipulators, constant v_d (6.4.2) and quarter turn (6.4.3)
+    "6.2": Spec("components", "v", "End-effector velocities of both agents", None, "v_d",
+                "velocity (m/s)"),
+    "6.3": Spec("team", "v_c", "Linear velocity of the payload", None, "v_d", "velocity (m/s)"),
+    "6.4": Spec("estimates", "M_hat", "Mass estimates; their sum converges to 0.5 kg"),
+    "6.5": Spec("components", "f", "Contact forces of both agents", None, "f_d",
+                "contact force (N)"),
+    "6.6": Spec("xy", "x", "End effectors and payload in x and y (time-varying v_d)"),
+    "6.7": Spec("arm_snapshots", "arm_points", "Aerial manipulators and payload at several "
+                "instants"),
+    "6.8": Spec("components", "v", "End-effector velocities of both agents", None, "v_d",
+                "velocity (m/s)"),
+    "6.9": Spec("team", "v_c", "Desired and actual velocity of the payload", None, "v_d",
+                "velocity (m/s)"),
+    "6.10": Spec("estimates", "M_hat", "Mass estimates; their sum converges to 0.5 kg"),
+    "6.11": Spec("components", "f", "Contact forces of both agents", None, "f_d",
+                 "contact force (N)"),
 }
 
 
@@ -113,7 +130,8 @@ def figure(traj, number: str):
     spec = FIGURES[number]
     t = traj.t
     unit = signal_info(spec.signal).unit
-    special = {"graph": _graph, "snapshots": _snapshots, "agent1": _agent1}
+    special = {"graph": _graph, "snapshots": _snapshots, "agent1": _agent1,
+               "arm_snapshots": _arm_snapshots}
     if spec.kind in special:
         fig = special[spec.kind](traj, spec)
     elif spec.kind == "components":
@@ -242,6 +260,58 @@ def _snapshots(traj, spec, times=None):
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.legend(fontsize=8)
+    return fig
+
+
+def _draw_manipulators(ax, traj, j, radius, rotor_arm):
+    """Row j: each agent's quadrotor (rotor arms along body x and y), link 1, link 2, end
+    effector, and the payload as a wireframe sphere."""
+    pts, R, q = traj["arm_points"][j], traj["R"][j], traj["q"][j]
+    for i in range(traj.n_agents):
+        body = q[i, :3]
+        for axis in (0, 1):
+            ends = body + np.outer([-rotor_arm, rotor_arm], R[i][:, axis])
+            ax.plot(*ends.T, color="0.2", lw=2)
+        chain = np.vstack([body, pts[i]])   # CoM, joint 1, joint 2, end effector
+        ax.plot(*chain[1:3].T, color=f"C{i}", lw=2.5)
+        ax.plot(*chain[2:4].T, color=f"C{i}", lw=2.5, alpha=0.7)
+        ax.plot(*chain[:2].T, color="0.2", lw=1)
+        ax.scatter(*pts[i, 2], color=f"C{i}", s=18)
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 16), np.linspace(0, np.pi, 9))
+    c = traj["x_c"][j]
+    ax.plot_wireframe(c[0] + radius * np.cos(u) * np.sin(v), c[1] + radius * np.sin(u) * np.sin(v),
+                      c[2] + radius * np.cos(v), color="0.5", lw=0.4)
+
+
+def _arm_snapshots(traj, spec, panels=5):
+    """Paths of the quadrotors, end effectors and payload (first panel), then the aerial
+    manipulators drawn as links around the payload at evenly spaced instants."""
+    from ..models.manipulator import ManipulatorParams  # noqa: PLC0415
+
+    radius = traj.meta["scenario"]["payload"]["radius"]
+    rotor_arm = ManipulatorParams().d   # the model's rotor distance, for the drawing only
+    fig = plt.figure(figsize=(12, 7.5))
+    ax = fig.add_subplot(2, 3, 1, projection="3d")
+    for i in range(traj.n_agents):
+        ax.plot(*traj["q"][:, i, :3].T, color=f"C{i}", lw=0.8, ls=":", label=f"quadrotor {i + 1}")
+        ax.plot(*traj["x"][:, i].T, color=f"C{i}", lw=1.2, label=f"end effector {i + 1}")
+    ax.plot(*traj["x_c"].T, "k--", lw=1, label="payload")
+    ax.set_title("paths", fontsize=9)
+    ax.legend(fontsize=6)
+    for k, tk in enumerate(np.linspace(traj.t[0], traj.t[-1], panels)):
+        j = int(np.argmin(np.abs(traj.t - tk)))
+        ax = fig.add_subplot(2, 3, k + 2, projection="3d")
+        _draw_manipulators(ax, traj, j, radius, rotor_arm)
+        c = traj["x_c"][j]
+        for setlim, cj in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), c + [0, 0, 0.2]):
+            setlim(cj - 0.5, cj + 0.5)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_title(f"t = {traj.t[j]:.1f} s", fontsize=9)
+    for ax in fig.axes:
+        ax.set_xlabel("x (m)", fontsize=7)
+        ax.set_ylabel("y (m)", fontsize=7)
+        ax.set_zlabel("z (m)", fontsize=7)
+        ax.tick_params(labelsize=6)
     return fig
 
 
