@@ -2,6 +2,8 @@
 
     python benchmarks/bench_hardware.py                 # table of latencies and burst time
     python benchmarks/bench_hardware.py --figure docs/img/hardware-follow.png
+    python benchmarks/bench_hardware.py --figure docs/img/hardware-follow-6.4.3.png \
+        --run RUN_DIR --agent 1         # RUN_DIR from `cooplift run examples/6.4.3-elbow`
 
 Each latency is one command written to the pty until its reply line is read: the host
 client, the pty, the simavr bridge, 115200-baud UART timing both ways and the
@@ -55,6 +57,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("-n", type=int, default=500, help="commands per latency row")
     ap.add_argument("--figure", type=Path, help="also save the software-in-the-loop figure here")
+    ap.add_argument("--run", type=Path, help="follow this run directory instead of the synthetic run")
+    ap.add_argument("--agent", type=int, default=0, help="agent of --run to follow (0-based)")
     a = ap.parse_args()
 
     rows = []
@@ -79,9 +83,12 @@ def main() -> int:
     if a.figure is not None:
         tmp = Path(tempfile.mkdtemp(prefix="cooplift-sil-"))
         try:
-            run_dir = synthetic_run(tmp / "run")
+            if a.run is None:
+                run_dir, agent, speed = synthetic_run(tmp / "run"), 0, 150
+            else:
+                run_dir, agent, speed = a.run, a.agent, None
             with EmulatedArm() as port:
-                res = follow(run_dir, port, rate=50, speed_dps=150)
+                res = follow(run_dir, port, agent=agent, rate=50, speed_dps=speed, out_dir=tmp)
             a.figure.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(res.figure_path, a.figure)
             print(f"software in the loop: {res.samples} samples at 50 Hz, RMS reported - "

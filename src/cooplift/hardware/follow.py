@@ -157,8 +157,9 @@ def plot_follow(log: np.ndarray, agent: int, rate: float, path: Path) -> None:
         if np.any(log[:, 4 + j] != np.round(log[:, 2 + j], 1)):
             ax.plot(log[:, 0], log[:, 4 + j], "k--", lw=1, label="target after clamping")
         ax.plot(log[:, 1], log[:, 6 + j], color="C3", lw=1.2, label="reported by device")
-        ax.axhline(P.JOINT_LIMIT_DDEG / 10, color="C0", lw=0.6, ls=":")
-        ax.axhline(-P.JOINT_LIMIT_DDEG / 10, color="C0", lw=0.6, ls=":")
+        for limit in (P.JOINT_LIMIT_DDEG / 10, -P.JOINT_LIMIT_DDEG / 10):
+            if np.min(np.abs(log[:, 2 + j] - limit)) < 10:   # only a limit the run comes near,
+                ax.axhline(limit, color="C0", lw=0.6, ls=":")  # so small motions stay visible
         ax.set_ylabel(f"joint {j + 1} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
