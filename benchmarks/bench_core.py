@@ -18,7 +18,7 @@ from cooplift import integrate, system
 from cooplift.scenario import build
 from cooplift.trajectory import split_signals
 
-SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3"]
+SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/6.4.2"]
 COLD = """
 import time; t0 = time.perf_counter()
 import cooplift as cl
@@ -43,7 +43,8 @@ def final_signals(p, y):
 def deviation(p, y, y_ref) -> float:
     got, ref = final_signals(p, y), final_signals(p, y_ref)
     return max(np.abs(got[k] - ref[k]).max() / np.abs(ref[k]).max()
-               for k in ("v", "v_c", "f", "thrust"))
+               for k in ("v", "v_c", "f", "thrust") if np.all(np.isfinite(ref[k])))  # no thrust
+    # for the kinematic-level aerial manipulators of 6.4.2
 
 
 def main():
@@ -83,6 +84,22 @@ def main():
     print(" | ".join(f"{h:>14s}" for h in head))
     for r in rows:
         print(" | ".join([f"{r[0]:>14s}", f"{r[1]:>14s}"] + [f"{v:14.3g}" for v in r[2:]]))
+    print(f"one am_dynamics call (6.41), 8 coordinates: {am_dynamics_us():.2f} us in a compiled "
+          "loop (benchmarks/bench_manipulator.py has the parts)")
+
+
+def am_dynamics_us(n=20000) -> float:
+    """Best of five compiled loops of the aerial manipulator's forward dynamics, per call."""
+    sys.path.insert(0, os.path.dirname(__file__))
+    from bench_manipulator import PARAMS, Q, Q_DOT, ROTORS, TORQUES, _loop_dynamics  # noqa: PLC0415
+
+    _loop_dynamics(1, Q, Q_DOT, ROTORS, TORQUES, PARAMS)
+    best = np.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        _loop_dynamics(n, Q, Q_DOT, ROTORS, TORQUES, PARAMS)
+        best = min(best, time.perf_counter() - t0)
+    return best / n * 1e6
 
 
 if __name__ == "__main__":

@@ -202,3 +202,15 @@ def test_thesis_order_of_q0_is_converted():
     assert y0[3] == -0.1 and y0[5] == 0.0   # (6.1) prints [psi, theta, phi]: phi is 6th
     proj = cl.load_scenario("thesis/6.4.2", {"manipulator.q0_order": "project"})
     assert build(proj)[1][3] == 0.0 and build(proj)[1][5] == -0.1
+
+
+def test_split_of_the_estimates_follows_the_invariant_of_the_mass_law(runs):
+    """M_hat_i' = -gamma x_iz' (v_d,z = 0) keeps M_hat_i + gamma x_iz constant, and at rest
+    x_1z - x_2z = (f_1z - f_2z)/k = g (M_hat_1 - M_hat_2)/k, so the split is set by the initial
+    heights: M_hat_1 - M_hat_2 -> gamma (x_1z(0) - x_2z(0)) / (1 + gamma g / k)."""
+    gamma, k = 10.0, 100.0
+    for name in ("6.4.2", "6.4.3"):
+        r = runs[name]
+        dz0 = r["x"][0, 0, 2] - r["x"][0, 1, 2]
+        split = r["M_hat"][-1, 0] - r["M_hat"][-1, 1]
+        assert split == pytest.approx(gamma * dz0 / (1 + gamma * G / k), rel=1e-9)

@@ -1,4 +1,5 @@
-"""Print the measurement tables of docs/thesis-notes.md (PD length L, gains gamma, lambda)."""
+"""Print the measurement tables of docs/thesis-notes.md (PD length L, gains gamma, lambda, and
+the Ch. 6 gamma)."""
 
 import numpy as np
 
@@ -31,7 +32,24 @@ def gain_table(name, label, reduce, target, band):
         print(f"| {gain} | {settling_time(tr.t, reduce(tr['M_hat']), target, band):.2f} |")
 
 
+def am_gain_table():
+    """6.4.2: the mass gain gamma against the arm's reach. The payload sinks until the estimates
+    add up, and with (6.54) only the roll can lower the end effectors."""
+    sc = cl.load_scenario("thesis/6.4.2")
+    print("\n| gamma (kg s/m), 6.4.2 | run | smallest sigma_min of (6.53) (m/rad) | roll range (rad) "
+          "| payload sinks (cm) | sum of estimates within 1 % of 0.5 kg from (s) |")
+    for gain in [1.0, 2.0, 5.0, 10.0, 20.0, 50.0]:
+        tr = cl.simulate(cl.variant(sc, {"control.estimation.gain": gain}))
+        phi = tr["q"][:, :, 3]
+        sink = 100 * (tr["x_c"][0, 2] - tr["x_c"][:, 2].min())
+        ts = settling_time(tr.t, tr["M_hat"].sum(axis=1), 0.5, 0.005) if tr.ok else float("nan")
+        run = "completed" if tr.ok else f"singular at {tr.meta['status']['time']:.2f} s"
+        print(f"| {gain:g} | {run} | {tr['sigma_min'].min():.3f} | {phi.min():.2f} .. {phi.max():.2f} "
+              f"| {sink:.1f} | {ts:.2f} |")
+
+
 if __name__ == "__main__":
     pd_length_table()
     gain_table("thesis/4.1.3", "gamma", lambda M: M.sum(axis=1), 1.5, 0.015)
     gain_table("thesis/4.2.5", "lambda", lambda M: M, 0.5, 0.01)
+    am_gain_table()
