@@ -1,5 +1,9 @@
 """Thesis Ch. 6: aerial manipulators at the kinematic level (6.46)-(6.54), scenarios 6.4.2, 6.4.3."""
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -214,3 +218,17 @@ def test_split_of_the_estimates_follows_the_invariant_of_the_mass_law(runs):
         dz0 = r["x"][0, 0, 2] - r["x"][0, 1, 2]
         split = r["M_hat"][-1, 0] - r["M_hat"][-1, 1]
         assert split == pytest.approx(gamma * dz0 / (1 + gamma * G / k), rel=1e-9)
+
+
+def test_reproduce_includes_the_ch6_experiments_with_their_figures(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "cooplift", "reproduce", "--only", "6.4.2,6.4.3",
+                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert claims["counts"] == {"pass": 22, "fail": 0, "erratum": 0}
+    for name, figs in (("6.4.2", range(2, 6)), ("6.4.3", range(6, 12))):
+        for k in figs:
+            assert (tmp_path / name / f"fig-6.{k}.png").stat().st_size > 10_000
+    with np.load(tmp_path / "6.4.2" / "trajectory.npz") as data:   # what `arm follow` reads
+        assert data["t"].shape == (2001,) and data["joint_angles"].shape == (2001, 2, 2)
+        assert np.allclose(data["joint_angles"][-1], [[0.0, -np.pi / 2], [0.0, np.pi / 2]])

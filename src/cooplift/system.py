@@ -316,7 +316,10 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     return F_app, a, F1, M, R, Rd, Rd1, Rd2, Om_d
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+# Called, not inlined: inlined into evaluate() this block slowed the quadrotor loops by 40 %
+# (3.2.2: 41 ms against 29 ms per 10000 RK4 steps); as a call the aerial manipulators run 10000
+# RK4 steps in 27 ms.
+@njit(cache=True, error_model="numpy")
 def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
     """Aerial manipulators at the kinematic level carrying the point-mass payload (6.46)-(6.54).
 
