@@ -1,6 +1,5 @@
 """Animations of the 3D snapshot figures (GIF, matplotlib + Pillow): the payload as a disc of
-its radius with its body frame, each agent's end effector and the link to its attachment
-point, over time."""
+its radius with its body frame, each agent's end effector and its link (or arm), over time."""
 
 from __future__ import annotations
 
@@ -26,6 +25,17 @@ def _payload_rotation(traj, k):
     return np.eye(3)
 
 
+def _chains(traj):
+    """(K, N, P, 3) polylines drawn per agent: the aerial manipulator's body, joints and end
+    effector when the run logs them (Ch. 6), else the link from the payload centre to the end
+    effector."""
+    if "arm_points" in traj.signals:
+        return np.concatenate([traj["q"][:, :, None, :3], traj["arm_points"]], axis=2)
+    xc = traj["x_c"][:, None, None, :]
+    return np.concatenate([np.broadcast_to(xc, traj["x"].shape[:2] + (1, 3)),
+                           traj["x"][:, :, None]], axis=2)
+
+
 def animation(traj, fig, frames: int = 40, fps: int = 12):
     """A FuncAnimation of the team over the run on ``fig``, ``frames`` evenly spaced instants."""
     x, xc = traj["x"], traj["x_c"]
@@ -33,7 +43,8 @@ def animation(traj, fig, frames: int = 40, fps: int = 12):
     rows = np.unique(np.linspace(0, traj.t.size - 1, frames).astype(int))
     # A camera that follows the payload, wide enough for the whole team: the path spans
     # metres to tens of metres, the team tens of centimetres.
-    half = 1.5 * max(radius, np.linalg.norm(x - xc[:, None], axis=-1).max())
+    chains = _chains(traj)
+    half = 1.5 * max(radius, np.linalg.norm(chains - xc[:, None, None], axis=-1).max())
     th = np.linspace(0, 2 * np.pi, 40)
     disc = np.column_stack([radius * np.cos(th), radius * np.sin(th), np.zeros_like(th)])
     ax = fig.add_subplot(projection="3d")
@@ -61,7 +72,7 @@ def animation(traj, fig, frames: int = 40, fps: int = 12):
             body[j].set_data_3d(*np.column_stack([c, c + radius * R[:, j]]))
         for i in range(traj.n_agents):
             trails[i].set_data_3d(*x[:k + 1, i].T)
-            links[i].set_data_3d(*np.column_stack([c, x[k, i]]))
+            links[i].set_data_3d(*chains[k, i].T)
             ends[i].set_data_3d(*x[k, i][:, None])
         ax.set_xlim(c[0] - half, c[0] + half)
         ax.set_ylim(c[1] - half, c[1] + half)
