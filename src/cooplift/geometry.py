@@ -42,41 +42,37 @@ def cross(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def euler_to_R(Phi):
-    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11)."""
+def euler_rows(Phi):
+    """Rotation of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11) as a tuple of rows
+    (allocation-free, for the compiled closed loop)."""
     sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
     st, ct = np.sin(Phi[1]), np.cos(Phi[1])
     sp, cp = np.sin(Phi[2]), np.cos(Phi[2])
-    R = np.empty((3, 3))
-    R[0, 0] = cp * ct
-    R[0, 1] = cp * sf * st - cf * sp
-    R[0, 2] = sf * sp + cf * cp * st
-    R[1, 0] = ct * sp
-    R[1, 1] = cf * cp + sf * sp * st
-    R[1, 2] = cf * sp * st - cp * sf
-    R[2, 0] = -st
-    R[2, 1] = ct * sf
-    R[2, 2] = cf * ct
-    return R
+    return ((cp * ct, cp * sf * st - cf * sp, sf * sp + cf * cp * st),
+            (ct * sp, cf * cp + sf * sp * st, cf * sp * st - cp * sf),
+            (-st, ct * sf, cf * ct))
+
+
+@njit(cache=True, error_model="numpy")
+def euler_to_R(Phi):
+    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11), a 3x3 array."""
+    return np.array(euler_rows(Phi))
 
 
 @njit(cache=True, error_model="numpy")
 def R_to_euler(R):
-    """ZYX Euler angles ``(phi, theta, psi)`` of a rotation matrix, inverse of (2.11).
+    """ZYX Euler angles ``(phi, theta, psi)`` of a rotation (3x3 array or tuple of rows), the
+    inverse of (2.11), as a tuple.
 
     At gimbal lock (theta = +/-90 degrees, section 2.3.1) roll and yaw are not separable;
     this returns psi = 0 there. Callers that must not pass through it check
     :func:`gimbal_margin` first.
     """
-    st = -R[2, 0]
-    st = min(1.0, max(-1.0, st))
+    st = min(1.0, max(-1.0, -R[2][0]))
     theta = np.arcsin(st)
     if abs(st) > 1.0 - 1e-12:
-        phi = np.arctan2(-R[1, 2], R[1, 1]) * (1.0 if st > 0 else -1.0)
-        return np.array([phi, theta, 0.0])
-    phi = np.arctan2(R[2, 1], R[2, 2])
-    psi = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([phi, theta, psi])
+        return np.arctan2(-R[1][2], R[1][1]) * (1.0 if st > 0 else -1.0), theta, 0.0
+    return np.arctan2(R[2][1], R[2][2]), theta, np.arctan2(R[1][0], R[0][0])
 
 
 @njit(cache=True, error_model="numpy")

@@ -46,36 +46,41 @@ _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 _FAST = {"arcp", "contract"}
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def rk4(y0, t0, dt, n_out, stride, p):
     """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
 
     Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
     row is the state just before the failing step and ``status`` = [code, agent, value, time].
-    The closed loop is called from one place and inlined there: passing the parameter record
-    to a separate function costs more than the right-hand side itself.
     """
     m = y0.size
     Y = np.empty((n_out, m))
     T = np.empty(n_out)
     status = np.zeros(4)
-    sig = np.full(signal_size(p), np.nan)
-    K = np.empty((4, m))
-    ys = np.empty(m)
-    y_new = np.empty(m)
-    y = y0.copy()
-    Y[0] = y
+    Y[0] = y0
     T[0] = t0
+    rows = _rk4_steps(y0.copy(), t0, dt, stride, p, Y, T, status,
+                      np.full(signal_size(p), np.nan), np.empty((4, m)), np.empty(m),
+                      np.empty(m))
+    return T, Y, rows, status
+
+
+# The stepping loop runs without reference counting (_nrt=False): the closed loop, inlined
+# here, is too large for numba's reference-count pruning, and the increments and decrements of
+# its array arguments took a fifth of the time. Everything is preallocated by rk4() above.
+@njit(cache=True, error_model="numpy", fastmath=_FAST, _nrt=False)
+def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
+    """Fill rows 1.. of ``Y``, ``T`` (see :func:`rk4`); returns the number of valid rows.
+    The closed loop is called from one place and inlined there: passing the parameter record
+    to a separate function costs more than the right-hand side itself."""
+    m = y.size
     t = t0
-    for k in range(1, n_out):
+    for k in range(1, Y.shape[0]):
         for _ in range(stride):
             for st in range(4):
                 h = _RK4_C[st] * dt
-                if st == 0:
-                    ys[:] = y
-                else:
-                    for j in range(m):
-                        ys[j] = y[j] + h * K[st - 1, j]
+                for j in range(m):
+                    ys[j] = y[j] if st == 0 else y[j] + h * K[st - 1, j]
                 evaluate(t + h, ys, p, K[st], sig, status, False)
             total = 0.0  # NaN or inf anywhere makes the sum non-finite: one test per step
             for j in range(m):
@@ -85,12 +90,14 @@ def rk4(y0, t0, dt, n_out, stride, p):
             project(y_new, p)
             if not (np.isfinite(total) and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
-                return T, Y, k, status
-            y[:] = y_new
+                return k
+            for j in range(m):
+                y[j] = y_new[j]
             t += dt
-        Y[k] = y
+        for j in range(m):
+            Y[k, j] = y[j]
         T[k] = t0 + k * stride * dt
-    return T, Y, n_out, status
+    return Y.shape[0]
 
 
 # Dormand-Prince 5(4) tableau

@@ -40,7 +40,7 @@ from .control import geometric as geo
 from .control.force import commanded_force, mass_estimate_rate
 from .control import manipulator as am
 from . import vec3 as v3
-from .geometry import E3, R_to_euler, euler_to_R, gimbal_margin, psi_thesis
+from .geometry import E3, R_to_euler, euler_rows, gimbal_margin, psi_thesis
 from .models import contact
 from .models.payload import deformation, point_mass_acceleration
 from .models.quadrotor import applied_force, euler_attitude_acceleration, translational_acceleration
@@ -248,12 +248,6 @@ def _at3(A, i, k):
 
 
 @njit(cache=True, error_model="numpy")
-def _rows(A):
-    """A 3x3 array as a tuple of rows."""
-    return (_at3(A, 0, 0), _at3(A, 1, 0), _at3(A, 2, 0))
-
-
-@njit(cache=True, error_model="numpy")
 def _mat3(A, i, k):
     """The 3x3 matrix stored row by row in A[i, k:k+9], as a tuple of rows."""
     return (_at3(A, i, k), _at3(A, i, k + 3), _at3(A, i, k + 6))
@@ -382,7 +376,7 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
             sig[o + S_JA], sig[o + S_JA + 1] = y[b + AM_Q + 6], y[b + AM_Q + 7]
             Phi = (y[b + AM_Q + 3], y[b + AM_Q + 4], y[b + AM_Q + 5])
             _put3(sig, o + S_EUL, Phi)
-            R = _rows(euler_to_R(np.array(Phi)))
+            R = euler_rows(Phi)
             for r in range(3):
                 _put3(sig, o + S_R + 3 * r, R[r])
             _put3(sig, o + S_ARM, j1)
@@ -476,8 +470,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             Phi_des_dot = (np.nan, np.nan, np.nan)
             Phi = (0.0, 0.0, 0.0)
             if log:   # Euler angles of R and Rd, for the logs only (Fig. 3.14)
-                e, ed = R_to_euler(v3.to_array(R)), R_to_euler(v3.to_array(Rd))
-                Phi, Phi_des = (e[0], e[1], e[2]), (ed[0], ed[1], ed[2])
+                Phi, Phi_des = R_to_euler(R), R_to_euler(Rd)
                 for r in range(3):
                     _put3(sig, o + S_RD1 + 3 * r, Rd1[r])
                     _put3(sig, o + S_RD2 + 3 * r, Rd2[r])
@@ -528,7 +521,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 sig[o + S_EULE + j] = Phi_des[j] - Phi[j]
                 sig[o + S_FE + j] = f[j] - f_d[j]
             if p.attitude != ATT_GEOMETRIC:
-                R, Rd = _rows(euler_to_R(np.array(Phi))), _rows(euler_to_R(np.array(Phi_des)))
+                R, Rd = euler_rows(Phi), euler_rows(Phi_des)
                 for j in range(9):
                     sig[o + S_RD1 + j] = np.nan
                     sig[o + S_RD2 + j] = np.nan

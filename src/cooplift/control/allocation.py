@@ -26,13 +26,17 @@ def force_to_attitude(F, c, s):
 @njit(cache=True, error_model="numpy")
 def attitude_rates(F, F_dot, c, s):
     """Exact time derivatives (phi_des', theta_des') of (3.6)-(3.7) for a constant psi_des
-    with cosine ``c`` and sine ``s``."""
+    with cosine ``c`` and sine ``s``.
+
+    With a = F_x c + F_y s, w = F_x s - F_y c, h^2 = a^2 + F_z^2 and T^2 = w^2 + h^2:
+    theta' = (a' F_z - a F_z') / h^2 and phi' = (w' T^2 - w (F . F')) / (T^2 h).
+    """
     a = F[0] * c + F[1] * s
+    w = F[0] * s - F[1] * c
     a_dot = F_dot[0] * c + F_dot[1] * s
-    theta_dot = (a_dot * F[2] - a * F_dot[2]) / (F[2] * F[2] + a * a)
-    inv_n = 1.0 / np.sqrt(F[0] * F[0] + F[1] * F[1] + F[2] * F[2])
-    n_dot_over_n = (F[0] * F_dot[0] + F[1] * F_dot[1] + F[2] * F_dot[2]) * inv_n * inv_n
-    u = (F[0] * s - F[1] * c) * inv_n                       # sin(phi_des), (3.7)
-    u_dot = (F_dot[0] * s - F_dot[1] * c) * inv_n - u * n_dot_over_n
-    phi_dot = u_dot / np.sqrt(max(1e-300, 1.0 - u * u))
-    return phi_dot, theta_dot
+    w_dot = F_dot[0] * s - F_dot[1] * c
+    h2 = a * a + F[2] * F[2]
+    T2 = w * w + h2
+    q = 1.0 / (T2 * h2)   # one division and one square root: the slow operations here
+    FF = F[0] * F_dot[0] + F[1] * F_dot[1] + F[2] * F_dot[2]
+    return (w_dot * T2 - w * FF) * q * np.sqrt(h2), (a_dot * F[2] - a * F_dot[2]) * T2 * q
