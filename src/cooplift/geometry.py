@@ -42,22 +42,20 @@ def cross(a, b):
 
 
 @njit(cache=True, error_model="numpy")
-def euler_to_R(Phi):
-    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11)."""
+def euler_rot(Phi):
+    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11), tuple of rows."""
     sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
     st, ct = np.sin(Phi[1]), np.cos(Phi[1])
     sp, cp = np.sin(Phi[2]), np.cos(Phi[2])
-    R = np.empty((3, 3))
-    R[0, 0] = cp * ct
-    R[0, 1] = cp * sf * st - cf * sp
-    R[0, 2] = sf * sp + cf * cp * st
-    R[1, 0] = ct * sp
-    R[1, 1] = cf * cp + sf * sp * st
-    R[1, 2] = cf * sp * st - cp * sf
-    R[2, 0] = -st
-    R[2, 1] = ct * sf
-    R[2, 2] = cf * ct
-    return R
+    return ((cp * ct, cp * sf * st - cf * sp, sf * sp + cf * cp * st),
+            (ct * sp, cf * cp + sf * sp * st, cf * sp * st - cp * sf),
+            (-st, ct * sf, cf * ct))
+
+
+@njit(cache=True, error_model="numpy")
+def euler_to_R(Phi):
+    """Rotation matrix of ZYX Euler angles ``Phi = (phi, theta, psi)`` (2.11), an array."""
+    return v3.to_array(euler_rot(Phi))
 
 
 @njit(cache=True, error_model="numpy")
@@ -86,31 +84,34 @@ def gimbal_margin(theta):
 
 
 @njit(cache=True, error_model="numpy")
-def quat_to_R(q):
-    """Rotation matrix of a unit quaternion ``q = [q0, qv]`` (scalar first), (5.2)."""
+def quat_rot(q):
+    """Rotation matrix of a unit quaternion ``q = [q0, qv]`` (scalar first), (5.1), tuple of rows."""
     q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
-    R = np.empty((3, 3))
-    R[0, 0] = 1.0 - 2.0 * (q2 * q2 + q3 * q3)
-    R[0, 1] = 2.0 * (q1 * q2 - q0 * q3)
-    R[0, 2] = 2.0 * (q1 * q3 + q0 * q2)
-    R[1, 0] = 2.0 * (q1 * q2 + q0 * q3)
-    R[1, 1] = 1.0 - 2.0 * (q1 * q1 + q3 * q3)
-    R[1, 2] = 2.0 * (q2 * q3 - q0 * q1)
-    R[2, 0] = 2.0 * (q1 * q3 - q0 * q2)
-    R[2, 1] = 2.0 * (q2 * q3 + q0 * q1)
-    R[2, 2] = 1.0 - 2.0 * (q1 * q1 + q2 * q2)
-    return R
+    return ((1.0 - 2.0 * (q2 * q2 + q3 * q3), 2.0 * (q1 * q2 - q0 * q3), 2.0 * (q1 * q3 + q0 * q2)),
+            (2.0 * (q1 * q2 + q0 * q3), 1.0 - 2.0 * (q1 * q1 + q3 * q3), 2.0 * (q2 * q3 - q0 * q1)),
+            (2.0 * (q1 * q3 - q0 * q2), 2.0 * (q2 * q3 + q0 * q1), 1.0 - 2.0 * (q1 * q1 + q2 * q2)))
+
+
+@njit(cache=True, error_model="numpy")
+def quat_to_R(q):
+    """Rotation matrix of a unit quaternion ``q = [q0, qv]`` (scalar first), (5.1), an array."""
+    return v3.to_array(quat_rot(q))
+
+
+@njit(cache=True, error_model="numpy")
+def qmul(p, q):
+    """Hamilton product ``p * q`` of scalar-first quaternions, as a 4-tuple."""
+    return (p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3],
+            p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2],
+            p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1],
+            p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0])
 
 
 @njit(cache=True, error_model="numpy")
 def quat_mul(p, q):
-    """Hamilton product ``p * q`` of scalar-first quaternions."""
-    return np.array([
-        p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3],
-        p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2],
-        p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1],
-        p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0],
-    ])
+    """Hamilton product ``p * q`` of scalar-first quaternions, an array."""
+    r = qmul(p, q)
+    return np.array([r[0], r[1], r[2], r[3]])
 
 
 @njit(cache=True, error_model="numpy")
@@ -120,13 +121,21 @@ def quat_conj(q):
 
 
 @njit(cache=True, error_model="numpy")
-def quat_rate_inertial(q, omega):
+def quat_rate(q, omega):
     """Quaternion kinematics with the angular velocity in the inertial frame (5.3)-(5.4).
 
     ``q' = 0.5 * [0, omega] * q``, i.e. ``q0' = -0.5 qv.omega`` and
-    ``qv' = 0.5 (q0 omega + omega x qv)``.
+    ``qv' = 0.5 (q0 omega + omega x qv)``; a 4-tuple.
     """
-    return 0.5 * quat_mul(np.array([0.0, omega[0], omega[1], omega[2]]), q)
+    r = qmul((0.0, omega[0], omega[1], omega[2]), q)
+    return (0.5 * r[0], 0.5 * r[1], 0.5 * r[2], 0.5 * r[3])
+
+
+@njit(cache=True, error_model="numpy")
+def quat_rate_inertial(q, omega):
+    """:func:`quat_rate` as an array."""
+    r = quat_rate(q, omega)
+    return np.array([r[0], r[1], r[2], r[3]])
 
 
 @njit(cache=True, error_model="numpy")

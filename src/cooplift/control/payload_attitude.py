@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from cooplift.geometry import E3, cross, hat, quat_conj, quat_mul, quat_to_R
+from cooplift import vec3 as v3
+from cooplift.geometry import E3, hat, qmul, quat_rot, quat_to_R
 from cooplift.models.rigid_payload import contact_wrench, inv3
 
 # Choices of f^d' in u_i' of (5.19): zero is the shortcut of the last paragraph of 5.5.3.
@@ -86,33 +87,45 @@ def grasp_matrix(q, r):
 
 
 @njit(cache=True, error_model="numpy")
-def min_norm_forces(q, r, w):
-    """``Lambda^+ w`` of (5.21): minimum-norm forces (N, 3) with net wrench ``w = [F; tau]``.
-
-    Closed form of ``Lambda^T (Lambda Lambda^T)^-1 w``: with contact points ``a_i = R_c r_i``,
-    their centroid ``a_bar`` and ``d_i = a_i - a_bar``,
-
-        f_i = F / N + omega x d_i,   G omega = tau - a_bar x F,   G = sum (|d_i|^2 I - d_i d_i^T).
-
-    These sum to ``F``, have moment ``a_bar x F + G omega = tau``, and have the form
-    ``y1 + y2 x a_i = Lambda^T y``, so they are the minimum-norm solution. ``G`` is singular
-    exactly when the contact points are collinear (:func:`check_attachments`).
-    """
-    R = quat_to_R(q)
-    n = r.shape[0]
-    a = np.empty(r.shape)
+def attachment_geometry(a):
+    """Centroid ``a_bar`` of the contact points ``a`` (N, 3) and ``G^-1``,
+    ``G = sum_i (|d_i|^2 I - d_i d_i^T)``, ``d_i = a_i - a_bar``: the constants of
+    :func:`wrench_split`. ``G`` is singular exactly when the points are collinear."""
+    n = a.shape[0]
     a_bar = np.zeros(3)
     for i in range(n):
-        a[i] = R @ r[i]
         a_bar += a[i] / n
     G = np.zeros((3, 3))
     for i in range(n):
         d_hat = hat(a[i] - a_bar)
         G -= d_hat @ d_hat  # -d^ d^ = |d|^2 I - d d^T
-    omega = inv3(G) @ (w[3:6] - cross(a_bar, w[0:3]))
+    return a_bar, inv3(G)
+
+
+@njit(cache=True, error_model="numpy")
+def wrench_split(F, tau, a_bar, G_inv, n):
+    """``Lambda^+ [F; tau]`` (5.21) in closed form: ``f_i = F / N + omega x d_i``, returns
+    ``(F / N, omega)`` with ``G omega = tau - a_bar x F`` (tuples).
+
+    With contact points ``a_i``, centroid ``a_bar`` and ``d_i = a_i - a_bar``, these forces sum
+    to ``F``, have moment ``a_bar x F + G omega = tau``, and have the form
+    ``y1 + y2 x a_i = Lambda^T y``, so they are the minimum-norm solution of
+    ``Lambda f = [F; tau]`` (no LAPACK: slow to compile in numba).
+    """
+    return v3.scale(1.0 / n, F), v3.mv(G_inv, v3.sub(tau, v3.cross(a_bar, F)))
+
+
+@njit(cache=True, error_model="numpy")
+def min_norm_forces(q, r, w):
+    """``Lambda^+ w`` of (5.21): minimum-norm forces (N, 3) with net wrench ``w = [F; tau]``
+    (:func:`wrench_split` at the contact points ``R_c r_i``)."""
+    R = quat_to_R(q)
+    a = r @ R.T
+    a_bar, G_inv = attachment_geometry(a)
+    c, omega = wrench_split(w[0:3], w[3:6], a_bar, G_inv, r.shape[0])
     f = np.empty(r.shape)
-    for i in range(n):
-        f[i] = w[0:3] / n + cross(omega, a[i] - a_bar)
+    for i in range(r.shape[0]):
+        f[i] = np.array(v3.add(c, v3.cross(omega, a[i] - a_bar)))
     return f
 
 
@@ -128,28 +141,124 @@ def grasp_pinv(q, r):
 
 
 @njit(cache=True, error_model="numpy")
+def setpoint_wrenches(q, q_d, R_d, Omega, Omega1, Omega2, M_c, g, k_Omega, k_q):
+    """The wrench ``h`` of (5.15)-(5.16), (5.20) and the two rates the setpoint derivatives need.
+
+    ``h = [M_c g e3; -k_Omega Omega_c - k_q nu]`` with the frame-consistent moment of
+    DESIGN.md section 6: ``nu = R_c^d q_v^e``, ``q^e = (q^d)^* q`` (``q_v^e`` lives in the
+    desired frame, ``Omega_c`` in the inertial one). With it
+    ``V = 0.5 Omega_c^T J Omega_c + 2 k_q (1 - q_0^e)`` has ``V' = -k_Omega |Omega_c|^2``.
+    From (5.29)-(5.30), ``q_0^e' = -0.5 Omega_c . nu`` and ``nu' = 0.5 (q_0^e Omega_c +
+    Omega_c x nu)``. Returns ``q^e`` and the force and moment parts of
+    ``h``, ``w = h' - blkdiag(Omega^, Omega^) h`` and ``w'`` (tuples; N, N m, and per second):
+
+        w  = [-M_c g Omega x e3; -k_Omega Omega' - (k_q/2) (q_0^e Omega - Omega x nu)],
+        w' = [-M_c g Omega' x e3; -k_Omega Omega'' - (k_q/2) (q_0^e' Omega + q_0^e Omega'
+                                                   - Omega' x nu - Omega x nu')].
+    """
+    q_e = qmul((q_d[0], -q_d[1], -q_d[2], -q_d[3]), q)
+    q0 = q_e[0]
+    nu = v3.mv(R_d, (q_e[1], q_e[2], q_e[3]))
+    q0_1 = -0.5 * v3.dot(Omega, nu)
+    nu1 = v3.lin(0.5 * q0, Omega, 0.5, v3.cross(Omega, nu))
+    Mg = M_c * g
+    h_F, h_t = (0.0, 0.0, Mg), v3.lin(-k_Omega, Omega, -k_q, nu)
+    w_F = (-Mg * Omega[1], Mg * Omega[0], 0.0)    # -M_c g Omega x e3
+    w_t = v3.lin3(-k_Omega, Omega1, -0.5 * k_q * q0, Omega, 0.5 * k_q, v3.cross(Omega, nu))
+    w1_F = (-Mg * Omega1[1], Mg * Omega1[0], 0.0)
+    w1_t = v3.add(v3.lin3(-k_Omega, Omega2, -0.5 * k_q * q0_1, Omega, -0.5 * k_q * q0, Omega1),
+                  v3.lin(0.5 * k_q, v3.cross(Omega1, nu), 0.5 * k_q, v3.cross(Omega, nu1)))
+    return q_e, h_F, h_t, w_F, w_t, w1_F, w1_t
+
+
+@njit(cache=True, error_model="numpy")
+def setpoint_terms(R, Omega, h_F, h_t, w_F, w_t, w1_F, w1_t, sq, sq1, sq2, r_bar, G0_inv, n):
+    """Payload-frame coefficients of the setpoints (5.21) and of their two time derivatives.
+
+    ``Lambda(R_c) = R_6 Lambda_0 R_N^T`` (``R_6 = blkdiag(R_c, R_c)``, ``R_N`` likewise, and
+    ``Lambda_0`` that of the body-frame ``r_i``), so ``f^d = R_N phi`` with
+    ``phi = s + Lambda_0^+ (R_6^T h - Lambda_0 s)``: user squeeze forces ``s_i`` (payload
+    frame) projected on the null space, plus the minimum-norm forces for ``h``. The body-frame
+    wrench has rates ``(R_6^T h)' = R_6^T w`` and ``(R_6^T w)' = R_6^T (w' - Omega^_6 w)``.
+    ``sq``, ``sq1``, ``sq2`` are the net force and moment ``Lambda_0 s`` of the squeeze input
+    and of its rates, as (force, moment) pairs; ``r_bar``, ``G0_inv`` from
+    :func:`attachment_geometry` of the body-frame ``r_i``. Returns the (c, omega) pairs of
+    :func:`wrench_split` for ``phi``, ``phi'`` and ``phi''``.
+    """
+    b_F, b_t = v3.mtv(R, h_F), v3.mtv(R, h_t)
+    c0, o0 = wrench_split(v3.sub(b_F, sq[0]), v3.sub(b_t, sq[1]), r_bar, G0_inv, n)
+    b_F, b_t = v3.mtv(R, w_F), v3.mtv(R, w_t)
+    c1, o1 = wrench_split(v3.sub(b_F, sq1[0]), v3.sub(b_t, sq1[1]), r_bar, G0_inv, n)
+    b_F = v3.mtv(R, v3.sub(w1_F, v3.cross(Omega, w_F)))
+    b_t = v3.mtv(R, v3.sub(w1_t, v3.cross(Omega, w_t)))
+    c2, o2 = wrench_split(v3.sub(b_F, sq2[0]), v3.sub(b_t, sq2[1]), r_bar, G0_inv, n)
+    return c0, o0, c1, o1, c2, o2
+
+
+@njit(cache=True, error_model="numpy")
+def agent_setpoint(R, w, w1, d, s, s1, s2, c0, o0, c1, o1, c2, o2):
+    """Agent i's setpoint ``f_i^d`` (5.21) and its exact first and second time derivatives.
+
+    ``phi_i = s_i + c + omega x d_i`` (payload frame, ``d_i = r_i - r_bar``) for each
+    derivative order; with the body rate ``w = R_c^T Omega_c`` and ``R_c' = R_c w^``:
+    ``f^d = R phi``, ``f^d' = R psi`` with ``psi = w x phi + phi'``, and
+    ``f^d'' = R (w x psi + w' x phi + w x phi' + phi'')``. Tuples, N, N/s, N/s^2.
+    """
+    phi = v3.add(s, v3.add(c0, v3.cross(o0, d)))
+    phi1 = v3.add(s1, v3.add(c1, v3.cross(o1, d)))
+    phi2 = v3.add(s2, v3.add(c2, v3.cross(o2, d)))
+    psi = v3.add(v3.cross(w, phi), phi1)
+    acc = v3.add(v3.add(v3.cross(w, psi), v3.cross(w1, phi)), v3.add(v3.cross(w, phi1), phi2))
+    return v3.mv(R, phi), v3.mv(R, psi), v3.mv(R, acc)
+
+
+@njit(cache=True, error_model="numpy")
+def setpoint_derivatives(q, q_d, Omega_c, Omega_c_dot, Omega_c_ddot, r, s_body, M_c, g,
+                         k_Omega, k_q):
+    """``f^d`` (5.21) and its exact first and second time derivatives, each (N, 3), for
+    constant payload-frame squeeze inputs ``s_body``: array form of :func:`agent_setpoint`."""
+    n = r.shape[0]
+    R = quat_rot(q)
+    _, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
+        q, q_d, quat_rot(q_d), Omega_c, Omega_c_dot, Omega_c_ddot, M_c, g, k_Omega, k_q)
+    r_bar, G0_inv = attachment_geometry(r)
+    F_s, tau_s = np.zeros(3), np.zeros(3)
+    for i in range(n):
+        F_s += s_body[i]
+        tau_s += np.array(v3.cross(r[i], s_body[i]))
+    zero = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    c0, o0, c1, o1, c2, o2 = setpoint_terms(R, Omega_c, h_F, h_t, w_F, w_t, w1_F, w1_t,
+                                            (F_s, tau_s), zero, zero, r_bar, G0_inv, n)
+    w, w1 = v3.mtv(R, Omega_c), v3.mtv(R, Omega_c_dot)
+    out = np.empty((3, n, 3))
+    z3 = (0.0, 0.0, 0.0)
+    for i in range(n):
+        f_d, f_d1, f_d2 = agent_setpoint(R, w, w1, r[i] - r_bar, s_body[i], z3, z3,
+                                         c0, o0, c1, o1, c2, o2)
+        for j in range(3):
+            out[0, i, j], out[1, i, j], out[2, i, j] = f_d[j], f_d1[j], f_d2[j]
+    return out[0], out[1], out[2]
+
+
+@njit(cache=True, error_model="numpy")
 def attitude_error(q, q_d):
     """Error quaternion ``q^e = (q^d)^* q``, parameterizing ``(R_c^d)^T R_c`` (5.16), (5.29)-(5.30).
 
     Its vector part ``q_v^e`` is expressed in the desired payload frame. No sign switch on
     ``q_0^e`` is made (the thesis has none): with ``q_0^e < 0`` the law turns the long way.
     """
-    return quat_mul(quat_conj(q_d), q)
+    z = np.zeros(3)
+    return np.array(setpoint_wrenches(q, q_d, quat_rot(q_d), z, z, z, 0.0, 0.0, 0.0, 0.0)[0])
 
 
 @njit(cache=True, error_model="numpy")
 def wrench_setpoint(q, q_d, Omega_c, M_c, g, k_Omega, k_q):
-    """Wrench setpoint ``h = [M_c g e3; -k_Omega Omega_c - k_q R_c^d q_v^e]`` (5.15), (5.20), N, N m.
-
-    The moment is the frame-consistent form of (5.16): ``q_v^e`` lives in the desired frame,
-    ``Omega_c`` in the inertial one, so ``q_v^e`` is rotated by ``R_c^d`` (DESIGN.md section 6).
-    With it ``V = 0.5 Omega_c^T J Omega_c + 2 k_q (1 - q_0^e)`` has ``V' = -k_Omega |Omega_c|^2``.
-    """
-    q_e = attitude_error(q, q_d)
-    h = np.empty(6)
-    h[0:3] = M_c * g * E3
-    h[3:6] = -k_Omega * Omega_c - k_q * (quat_to_R(q_d) @ q_e[1:])
-    return h
+    """Wrench setpoint ``h = [M_c g e3; -k_Omega Omega_c - k_q R_c^d q_v^e]`` (5.15), (5.20), N, N m
+    (:func:`setpoint_wrenches`)."""
+    z = np.zeros(3)
+    _, h_F, h_t, _, _, _, _ = setpoint_wrenches(q, q_d, quat_rot(q_d), Omega_c, z, z, M_c, g,
+                                                k_Omega, k_q)
+    return np.array([h_F[0], h_F[1], h_F[2], h_t[0], h_t[1], h_t[2]])
 
 
 @njit(cache=True, error_model="numpy")
@@ -181,35 +290,22 @@ def null_space_residual(q, r, f_N):
 @njit(cache=True, error_model="numpy")
 def force_setpoints(q, q_d, Omega_c, r, s_body, M_c, g, k_Omega, k_q):
     """Time-varying contact-force setpoints ``f^d = Lambda^+ h + f_N`` (5.21), shape (N, 3), N."""
-    h = wrench_setpoint(q, q_d, Omega_c, M_c, g, k_Omega, k_q)
-    return min_norm_forces(q, r, h) + squeeze_forces(q, r, s_body)
+    z = np.zeros(3)
+    return setpoint_derivatives(q, q_d, Omega_c, z, z, r, s_body, M_c, g, k_Omega, k_q)[0]
 
 
 @njit(cache=True, error_model="numpy")
 def force_setpoint_rates(q, q_d, Omega_c, Omega_c_dot, r, s_body, M_c, g, k_Omega, k_q):
     """Exact time derivative ``f^d'`` of (5.21), shape (N, 3), N/s (replaces (5.42)-(5.45)).
 
-    With ``Lambda = blkdiag(R_c, R_c) Lambda_0 blkdiag(R_c, .., R_c)^T`` and ``f_N`` fixed in
-    the payload frame, differentiating (5.21) gives, per agent,
-
-        f_i^d' = Omega_c x f_i^d + [Lambda^+ w]_i,
-        w = [ -M_c g Omega_c x e3 ;
-              -k_Omega Omega_c' - (k_q / 2) (q_0^e Omega_c - Omega_c x R_c^d q_v^e) ],
-
-    i.e. ``w = h' - blkdiag(Omega_c^, Omega_c^) h`` with ``q^e`` of (5.29)-(5.30).
-    ``Omega_c_dot`` is the payload's angular acceleration from the model (corrected (5.9));
-    nothing else of the state is needed. Derivation: docs/payload-attitude.md.
+    ``f^d' = Omega^_N f^d + Lambda^+ w`` with ``w`` of :func:`setpoint_wrenches`: per agent
+    ``f_i^d' = Omega_c x f_i^d + [Lambda^+ w]_i``. ``Omega_c_dot`` is the payload's angular
+    acceleration from the model (corrected (5.9)); nothing else of the state is needed.
+    Derivation: docs/payload-attitude.md.
     """
-    f_d = force_setpoints(q, q_d, Omega_c, r, s_body, M_c, g, k_Omega, k_q)
-    q_e = attitude_error(q, q_d)
-    nu = quat_to_R(q_d) @ q_e[1:]
-    w = np.empty(6)
-    w[0:3] = -M_c * g * cross(Omega_c, E3)
-    w[3:6] = -k_Omega * Omega_c_dot - 0.5 * k_q * (q_e[0] * Omega_c - cross(Omega_c, nu))
-    f_d_dot = min_norm_forces(q, r, w)
-    for i in range(f_d.shape[0]):
-        f_d_dot[i] += cross(Omega_c, f_d[i])
-    return f_d_dot
+    z = np.zeros(3)
+    return setpoint_derivatives(q, q_d, Omega_c, Omega_c_dot, z, r, s_body, M_c, g, k_Omega,
+                                k_q)[1]
 
 
 @njit(cache=True, error_model="numpy")
@@ -221,40 +317,66 @@ def setpoint_rates(rate_mode, q, q_d, Omega_c, Omega_c_dot, r, s_body, M_c, g, k
 
 
 @njit(cache=True, error_model="numpy")
+def attitude_force(K, Gamma, v, v_d, f, f1, f_d, f_d1, m, g):
+    """``u_i = f_i^d - f_i`` (5.17), ``xi_i = x_i' - v^d - Gamma_i u_i`` (5.18) and
+    ``F_i = -K_i xi_i + f_i^d + m_i Gamma_i u_i' + m_i g e3`` (5.19), with
+    ``u_i' = f_i^d' - f_i'``. Matrices as row tuples or arrays; returns ``(F_i, xi_i)`` (N, m/s)."""
+    xi = v3.sub(v3.sub(v, v_d), v3.mv(Gamma, v3.sub(f_d, f)))
+    F = v3.lin3(-1.0, v3.mv(K, xi), 1.0, f_d, m, v3.mv(Gamma, v3.sub(f_d1, f1)))
+    return (F[0], F[1], F[2] + m * g), xi
+
+
+@njit(cache=True, error_model="numpy")
+def attitude_force_rate(K, Gamma, a, v_d1, f1, f2, f_d1, f_d2, m):
+    """Time derivative of (5.19): ``F_i' = -K_i xi_i' + f_i^d' + m_i Gamma_i u_i''`` with
+    ``xi_i' = x_i'' - v^d' - Gamma_i (f_i^d' - f_i')`` and ``u_i'' = f_i^d'' - f_i''``
+    (N/s). ``f_d1`` is the true rate of ``f^d``; ``f_d2`` the rate of the ``f^d'`` the law
+    uses (zero when it uses ``f^d' = 0``)."""
+    xi1 = v3.sub(v3.sub(a, v_d1), v3.mv(Gamma, v3.sub(f_d1, f1)))
+    return v3.lin3(-1.0, v3.mv(K, xi1), 1.0, f_d1, m, v3.mv(Gamma, v3.sub(f_d2, f2)))
+
+
+@njit(cache=True, error_model="numpy")
 def velocity_errors(x_dot, v_d, f, f_d, Gamma):
     """``xi_i = x_i' - v^d - Gamma_i u_i`` with ``u_i = f_i^d - f_i`` (5.17)-(5.18), (N, 3), m/s."""
     xi = np.empty(x_dot.shape)
     for i in range(x_dot.shape[0]):
-        xi[i] = x_dot[i] - v_d - Gamma[i] @ (f_d[i] - f[i])
+        xi[i] = np.array(attitude_force(Gamma[i], Gamma[i], x_dot[i], v_d, f[i], f[i], f_d[i],
+                                        f_d[i], 0.0, 0.0)[1])
     return xi
 
 
 @njit(cache=True, error_model="numpy")
 def commanded_forces(x_dot, v_d, f, f_dot, f_d, f_d_dot, m, K, Gamma, g):
-    """Agent forces ``F_i = -K_i xi_i + f_i^d + m_i Gamma_i u_i' + m_i g e3`` (5.19), (N, 3), N.
+    """Agent forces ``F_i`` of (5.19) (:func:`attitude_force`), (N, 3), N.
 
     ``x_dot`` agent velocities (N, 3); ``f``, ``f_dot`` measured contact forces and their rates;
     ``f_d``, ``f_d_dot`` setpoints (5.21) and their rates (:func:`setpoint_rates`); ``m`` (N,)
     agent masses in kg; ``K``, ``Gamma`` (N, 3, 3) symmetric positive definite gains.
     """
-    xi = velocity_errors(x_dot, v_d, f, f_d, Gamma)
     F = np.empty(x_dot.shape)
     for i in range(x_dot.shape[0]):
-        u_dot = f_d_dot[i] - f_dot[i]
-        F[i] = -K[i] @ xi[i] + f_d[i] + m[i] * (Gamma[i] @ u_dot) + m[i] * g * E3
+        F[i] = np.array(attitude_force(K[i], Gamma[i], x_dot[i], v_d, f[i], f_dot[i], f_d[i],
+                                       f_d_dot[i], m[i], g)[0])
     return F
 
 
 @njit(cache=True, error_model="numpy")
-def contact_torque(R_agents, rho, f):
-    """Body-frame torque ``tau_{i,f}`` of (5.14) on each quadcopter from its contact, (N, 3), N m.
+def contact_torque_body(R_i, rho, f):
+    """Body-frame torque ``tau_{i,f} = rho_i x (R_i^T (-f_i))`` of (5.14) on quadcopter i (N m).
 
-    The agent feels ``-f_i`` (5.10) at the point ``rho_i`` (N, 3) of its body frame, measured
-    from its centre of mass, so ``tau_{i,f} = rho_i x (R_i^T (-f_i))``; ``R_agents`` (N, 3, 3)
-    are the agents' rotations (5.13). It is zero when the contact acts at the centre of mass,
-    as in the spring model (5.7); the attitude loop cancels it with ``M_i = M_bar_i - tau_{i,f}``.
+    The agent feels ``-f_i`` (5.10) at the point ``rho_i`` of its body frame, measured from its
+    centre of mass; ``R_i`` its rotation (5.13). It is zero when the contact acts at the centre
+    of mass, as in the spring model (5.7); the attitude loop cancels it with
+    ``M_i = M_bar_i - tau_{i,f}`` when ``f_i`` is measured.
     """
+    return v3.cross(rho, v3.scale(-1.0, v3.mtv(R_i, f)))
+
+
+@njit(cache=True, error_model="numpy")
+def contact_torque(R_agents, rho, f):
+    """:func:`contact_torque_body` for every agent: ``R_agents`` (N, 3, 3), ``rho``, ``f`` (N, 3)."""
     tau = np.empty(f.shape)
     for i in range(f.shape[0]):
-        tau[i] = cross(rho[i], -(R_agents[i].T @ f[i]))
+        tau[i] = np.array(contact_torque_body(R_agents[i], rho[i], f[i]))
     return tau

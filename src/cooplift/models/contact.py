@@ -64,3 +64,28 @@ def deformation(kind, b, p, f):
     n = _norm(f)
     c = 0.0 if (n == 0.0 or kind == NONE) else (n / b) ** (1.0 / p) / n
     return (c * f[0], c * f[1], c * f[2])
+
+
+@njit(cache=True, error_model="numpy")
+def force_rates(kind, b, p, z, z1, z2):
+    """First and second time derivatives of f = c(|z|) z, c = b |z|^(p-1), along z(t):
+
+        f'  = c z' + c' z,   f'' = c z'' + 2 c' z' + c'' z,
+        c'  = b (p-1) |z|^(p-3) s1,   c'' = b (p-1) (|z|^(p-3) s2 + (p-3) |z|^(p-5) s1^2),
+
+    with s1 = z.z', s2 = z'.z' + z.z''. For the linear spring (p = 1) f' = b z', f'' = b z''.
+    At z = 0 the |z| terms are dropped (their limit for p >= 3). Returns (f', f'') as tuples.
+    """
+    if kind == NONE:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    n = _norm(z)
+    c = b if p == 1.0 else b * n ** (p - 1.0)
+    c1 = c2 = 0.0
+    if p != 1.0 and n > 0.0:
+        s1 = z[0] * z1[0] + z[1] * z1[1] + z[2] * z1[2]
+        s2 = z1[0] * z1[0] + z1[1] * z1[1] + z1[2] * z1[2] + z[0] * z2[0] + z[1] * z2[1] + z[2] * z2[2]
+        c1 = b * (p - 1.0) * n ** (p - 3.0) * s1
+        c2 = b * (p - 1.0) * (n ** (p - 3.0) * s2 + (p - 3.0) * n ** (p - 5.0) * s1 * s1)
+    return ((c * z1[0] + c1 * z[0], c * z1[1] + c1 * z[1], c * z1[2] + c1 * z[2]),
+            (c * z2[0] + 2.0 * c1 * z1[0] + c2 * z[0], c * z2[1] + 2.0 * c1 * z1[1] + c2 * z[1],
+             c * z2[2] + 2.0 * c1 * z1[2] + c2 * z[2]))

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cooplift import vec3 as v3
 from cooplift.geometry import E3, cross, quat_to_R
 
 
@@ -78,19 +79,36 @@ def contact_wrench(q, f, r):
 
 
 @njit(cache=True, error_model="numpy")
+def angular_accelerations(R, Omega, tau, tau_rate, I_c, I_c_inv):
+    """Payload angular acceleration ``Omega_c'`` and its rate ``Omega_c''``, corrected (5.9).
+
+    The body-frame Euler equation ``I_c w' = R_c^T tau - w x I_c w`` with ``w = R_c^T Omega_c``
+    and ``tau = sum (R_c r_i) x f_i``; then ``Omega_c' = R_c w'`` (the ``R_c' w`` term is
+    ``Omega_c x Omega_c = 0``). In the inertial frame this reads
+    ``J Omega_c' = tau - Omega_c x J Omega_c`` with ``J = R_c I_c R_c^T``; the printed (5.9)
+    has ``I_c`` in place of ``J``. Differentiating, with ``(R_c^T tau)' = R_c^T (tau' -
+    Omega_c x tau)``: ``I_c w'' = R_c^T (tau' - Omega_c x tau) - w' x I_c w - w x I_c w'`` and
+    ``Omega_c'' = R_c (w x w' + w'')``. ``tau_rate`` = tau'; ``I_c``, ``I_c_inv`` body frame.
+
+    Returns ``(Omega_c', Omega_c'', w, w')`` as tuples (rad/s^2, rad/s^3, rad/s, rad/s^2).
+    """
+    w = v3.mtv(R, Omega)
+    Iw = v3.mv(I_c, w)
+    w1 = v3.mv(I_c_inv, v3.sub(v3.mtv(R, tau), v3.cross(w, Iw)))
+    tb1 = v3.mtv(R, v3.sub(tau_rate, v3.cross(Omega, tau)))
+    w2 = v3.mv(I_c_inv, v3.sub(tb1, v3.add(v3.cross(w1, Iw), v3.cross(w, v3.mv(I_c, w1)))))
+    return v3.mv(R, w1), v3.mv(R, v3.add(v3.cross(w, w1), w2)), w, w1
+
+
+@njit(cache=True, error_model="numpy")
 def payload_accelerations(q, Omega_c, f, r, M_c, I_c_body, g):
     """Payload accelerations ``(x_c'', Omega_c')`` in m/s^2 and rad/s^2, (5.8) and corrected (5.9).
 
-    ``M_c x_c'' = sum f_i - M_c g e3`` (5.8). For the rotation, the body-frame Euler equation
-    ``I_c w' = R_c^T tau - w x I_c w`` with ``w = R_c^T Omega_c`` and
-    ``tau = sum (R_c r_i) x f_i``; then ``Omega_c' = R_c w'`` (the ``R_c' w`` term is
-    ``Omega_c x Omega_c = 0``). In the inertial frame this reads
-    ``J Omega_c' = tau - Omega_c x J Omega_c`` with ``J = R_c I_c R_c^T``; the printed (5.9)
-    has ``I_c`` in place of ``J``. ``I_c_body`` (3, 3) is the inertia in the payload frame.
+    ``M_c x_c'' = sum f_i - M_c g e3`` (5.8); the rotation as in :func:`angular_accelerations`.
+    ``I_c_body`` (3, 3) is the inertia in the payload frame.
     """
     force, moment = contact_wrench(q, f, r)
     x_c_ddot = force / M_c - g * E3
-    R = quat_to_R(q)
-    w = R.T @ Omega_c
-    w_dot = inv3(I_c_body) @ (R.T @ moment - cross(w, I_c_body @ w))
-    return x_c_ddot, R @ w_dot
+    Omega_dot, _, _, _ = angular_accelerations(quat_to_R(q), Omega_c, moment, np.zeros(3),
+                                               I_c_body, inv3(I_c_body))
+    return x_c_ddot, np.array(Omega_dot)
