@@ -19,7 +19,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import references, system
 from .control.attitude import PD_CORRECTED, PD_PRINTED
-from .geometry import euler_to_R
+from .control.payload_attitude import (FD_RATE_EXACT, FD_RATE_ZERO, attachment_geometry,
+                                       check_attachments)
+from .geometry import euler_to_R, quat_to_R
 from .models import contact
 
 if sys.version_info >= (3, 11):
@@ -106,11 +108,57 @@ class Simulation(_Model):
         return self
 
 
+def _matrix3(v, what):
+    """A 3x3 symmetric positive-definite matrix from 3 diagonal entries or 3 rows."""
+    M = np.array(v, dtype=float)
+    if M.shape == (3,):
+        M = np.diag(M)
+    if M.shape != (3, 3):
+        raise ValueError("must be 3 diagonal entries or a 3x3 matrix")
+    if not np.allclose(M, M.T, atol=1e-12):
+        raise ValueError(f"must be symmetric ({what})")
+    if np.linalg.eigvalsh(M).min() <= 0:
+        raise ValueError(f"must be positive definite ({what})")
+    return M
+
+
 class Payload(_Model):
     mass: Pos = 1.5
     radius: Pos = 0.15
     position: Vec3 = [0.0, 0.0, 0.0]
     velocity: Vec3 = [0.0, 0.0, 0.0]
+    # rigid body (Ch. 5): inertia I_c about the centre of mass in the payload frame (kg m^2),
+    # initial attitude q = [q0, qv] (5.1) and inertial angular velocity Omega_c (rad/s)
+    kind: Literal["point", "rigid"] = "point"
+    inertia: Optional[list] = None
+    attitude: Annotated[list[float], Field(min_length=4, max_length=4)] = [1.0, 0.0, 0.0, 0.0]
+    angular_velocity: Vec3 = [0.0, 0.0, 0.0]
+    preload: bool = False   # agents start where their contact forces equal f_i^d(0)
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, v):
+        if v is None:
+            return v
+        I_c = _matrix3(v, "I_c, (5.9)")
+        m = np.linalg.eigvalsh(I_c)
+        if m[0] + m[1] < m[2] * (1 - 1e-9):
+            raise ValueError("principal moments violate the triangle inequality I1 + I2 >= I3 "
+                             "(no rigid body has this inertia)")
+        return I_c.tolist()
+
+    @field_validator("attitude")
+    @classmethod
+    def _unit(cls, v):
+        if abs(np.linalg.norm(v) - 1.0) > 1e-6:
+            raise ValueError(f"must be a unit quaternion [q0, qv] (5.1), |q| = {np.linalg.norm(v):.6g}")
+        return (np.array(v) / np.linalg.norm(v)).tolist()
+
+    @model_validator(mode="after")
+    def _rigid(self):
+        if self.kind == "rigid" and self.inertia is None:
+            raise ValueError("inertia is required for kind = 'rigid' (I_c of (5.9))")
+        return self
 
 
 class Contact(_Model):
@@ -154,9 +202,52 @@ class Estimation(_Model):
     graph: Optional[Graph] = None
 
 
+class PayloadAttitude(_Model):
+    """Payload attitude by force setpoints (5.15)-(5.21): target, gains of (5.16), f^d' choice."""
+
+    q_v_d: Optional[Vec3] = None    # desired vector quaternion q_v^d; q_0^d = +sqrt(1 - |q_v^d|^2)
+    axis: Optional[Vec3] = None     # or a rotation axis ...
+    angle: Optional[float] = None   # ... and angle (rad); neither: level (q^d = [1, 0, 0, 0])
+    k_q: Pos = 0.1                  # k_qv of (5.16) (N m)
+    k_Omega: Pos = 0.2              # k_Omega_c of (5.16) (N m s)
+    fd_rate: Literal["exact", "zero"] = "exact"   # f^d' in u_i' of (5.19)
+
+    @field_validator("q_v_d")
+    @classmethod
+    def _vector_part(cls, v):
+        if v is not None and np.linalg.norm(v) > 1.0:
+            raise ValueError(f"|q_v^d| = {np.linalg.norm(v):.6g} > 1: not the vector part of a "
+                             "unit quaternion")
+        return v
+
+    @model_validator(mode="after")
+    def _one(self):
+        if self.q_v_d is not None and (self.axis is not None or self.angle is not None):
+            raise ValueError("give q_v_d or axis and angle, not both")
+        if (self.axis is None) != (self.angle is None):
+            raise ValueError("axis and angle go together")
+        if self.axis is not None and np.linalg.norm(self.axis) == 0:
+            raise ValueError("axis must not be zero")
+        return self
+
+    @property
+    def q_d(self) -> np.ndarray:
+        """The desired attitude q^d = [q0, qv] (scalar first)."""
+        if self.q_v_d is not None:
+            qv = np.array(self.q_v_d, dtype=float)
+            return np.concatenate([[np.sqrt(max(0.0, 1.0 - qv @ qv))], qv])
+        if self.axis is not None:
+            u = np.array(self.axis, dtype=float) / np.linalg.norm(self.axis)
+            return np.concatenate([[np.cos(self.angle / 2)], np.sin(self.angle / 2) * u])
+        return np.array([1.0, 0.0, 0.0, 0.0])
+
+
 class Control(_Model):
-    law: Literal["known", "adaptive", "consensus"] = "known"
-    Gamma: list = [10.0, 10.0, 10.0]  # diagonal (3) or full 3x3 (N s/m)
+    law: Literal["known", "adaptive", "consensus", "attitude"] = "known"
+    # (3.1): velocity gain (N s/m); (5.18) with law = "attitude": Gamma_i (m/(N s))
+    Gamma: list = [10.0, 10.0, 10.0]  # diagonal (3) or full 3x3
+    K: Optional[list] = None          # K_i of (5.19) (N s/m), law = "attitude" only
+    payload_attitude: PayloadAttitude = PayloadAttitude()
     velocity: Annotated[Reference, Field(default_factory=list)]
     setpoint_shape: Annotated[Reference, Field(default_factory=lambda: [Term(value=[1, 0, 0])])]
     estimation: Estimation = Estimation()
@@ -177,10 +268,19 @@ class Control(_Model):
             raise ValueError("must be positive definite (Gamma = Gamma^T > 0, (3.1))")
         return G.tolist()
 
+    @field_validator("K")
+    @classmethod
+    def _gain(cls, v):
+        return None if v is None else _matrix3(v, "K_i = K_i^T > 0, (5.19)").tolist()
+
     @model_validator(mode="after")
     def _graph(self):
         if self.law == "consensus" and self.estimation.graph is None:
             raise ValueError("law = 'consensus' needs estimation.graph")
+        if self.law == "attitude" and self.K is None:
+            raise ValueError("law = 'attitude' needs K (K_i of (5.19))")
+        if self.law != "attitude" and self.K is not None:
+            raise ValueError("K is the gain of law = 'attitude' (5.19) only")
         return self
 
 
@@ -201,6 +301,11 @@ class Attitude(_Model):
     thrust_clip: bool = False       # T >= 0: rotors cannot pull
     heading_rate: float = 0.0       # b1d = [cos(w t), sin(w t), 0]; (2.33) has w = pi rad/s
     feedforward: Literal["exact", "zero"] = "exact"  # Omega_d, Omega_d' of (2.29), (2.31)
+    # contact torque (5.14): the contact acts at rho_i of the body frame (m, from the centre of
+    # mass; zero: no torque), cancelled by M_i = M_bar_i - tau_{i,f} when f_i is measured
+    contact_offset: Vec3 = [0.0, 0.0, 0.0]
+    cancel_contact_torque: bool = True
+    start_at_desired: bool = False  # quadcopters start at their desired attitude (5.5.1)
 
 
 class AgentDefaults(_Model):
@@ -259,6 +364,11 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _consistent(self):
         n = len(self.agents)
+        rigid = self.payload.kind == "rigid"
+        if rigid:
+            self._check_rigid()
+        elif self.control.law == "attitude":
+            raise ValueError("control.law: 'attitude' (5.19) needs payload.kind = 'rigid'")
         # (3.3)/(4.4): the squeeze setpoints cancel in x and y at all times.
         grid = np.linspace(0.0, self.simulation.t_final, 257)
         table = reference_table([(9 * i, a.squeeze) for i, a in enumerate(self.agents)])
@@ -268,11 +378,11 @@ class Scenario(_Model):
             references.evaluate_into(table, t, out)
             total[k] = out.reshape(n, 9)[:, :3].sum(axis=0)
         worst = np.abs(total).max(axis=0)
-        if worst[:2].max() > 1e-9:
+        if not rigid and worst[:2].max() > 1e-9:
             raise ValueError(
                 "agents.squeeze: x and y components must sum to zero over the agents at all "
                 f"times (3.3), largest sum {worst[:2].max():.3g} N")
-        if worst[2] > 1e-9:
+        if not rigid and worst[2] > 1e-9:
             raise ValueError("agents.squeeze: z components must sum to zero over the agents "
                              "(the lift share comes from the force law, (3.2))")
         if self.control.estimation.graph is not None:
@@ -282,6 +392,40 @@ class Scenario(_Model):
             if isinstance(c.agent, int) and c.agent > n:
                 raise ValueError(f"claims: agent {c.agent} of claim '{c.name}' is not in 1..{n}")
         return self
+
+    def _check_rigid(self):
+        """Rigid payload (Ch. 5): law, loop, attachments (rank of Lambda (5.20)), squeeze."""
+        if self.control.law != "attitude":
+            raise ValueError("control.law: a rigid payload is carried with law = 'attitude' "
+                             "(5.15)-(5.21)")
+        if self.attitude.loop == "geometric":
+            raise ValueError("attitude.loop: law = 'attitude' runs with the 'pd' loop "
+                             "(Table 5.1) or 'ideal'")
+        if self.attitude.loop != "pd" and any(self.attitude.contact_offset):
+            raise ValueError("attitude.contact_offset: the contact torque (5.14) is modelled "
+                             "with the 'pd' loop only")
+        r = np.array([a.attachment for a in self.agents], dtype=float)
+        try:
+            check_attachments(r)
+        except ValueError as e:
+            raise ValueError(f"agents.attachment: {e}") from None
+        # Squeeze inputs are projected on the null space of Lambda (5.21); check Lambda f_N = 0
+        # where they are largest (a near-collinear layout would leave a residual).
+        table = reference_table([(9 * i, a.squeeze) for i, a in enumerate(self.agents)])
+        out = np.empty(9 * len(self.agents))
+        r_bar, G_inv = attachment_geometry(r)
+        worst = 0.0
+        for t in np.linspace(0.0, self.simulation.t_final, 65):
+            references.evaluate_into(table, t, out)
+            s = out.reshape(-1, 9)[:, :3]
+            F, tau = s.sum(axis=0), np.cross(r, s).sum(axis=0)
+            omega = G_inv @ (tau - np.cross(r_bar, F))
+            f_N = s - F / len(r) - np.cross(omega, r - r_bar)
+            res = max(np.abs(f_N.sum(axis=0)).max(), np.abs(np.cross(r, f_N).sum(axis=0)).max())
+            worst = max(worst, res / max(1.0, np.abs(s).max()))
+        if worst > 1e-9:
+            raise ValueError(f"agents.squeeze: the null-space projection leaves Lambda f_N = "
+                             f"{worst:.3g} (relative): the attachments are nearly collinear")
 
     @property
     def n(self) -> int:
@@ -333,15 +477,35 @@ def _resolve(name_or_path: str | Path) -> Path:
     return builtin
 
 
-def read_document(name_or_path: str | Path) -> tuple[dict, str]:
-    """The raw TOML document of a scenario and the name to report errors under."""
+def read_document(name_or_path: str | Path, _chain: tuple = ()) -> tuple[dict, str]:
+    """The raw TOML document of a scenario and the name to report errors under.
+
+    ``extends = "thesis/5.5.3-a"`` starts from another scenario: its tables are merged key by
+    key, any other value (lists such as ``agents`` or ``claims`` included) replaced.
+    """
     path = _resolve(name_or_path)
     try:
-        return tomllib.loads(path.read_text()), str(name_or_path)
+        data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{name_or_path}: malformed TOML: {err}") from None
     except UnicodeDecodeError:
         raise ScenarioError(f"{name_or_path}: not a UTF-8 text file") from None
+    base = data.pop("extends", None)
+    if base is not None:
+        if not isinstance(base, str):
+            raise ScenarioError(f"{name_or_path}: extends: must be a scenario name or file")
+        if str(base) in _chain or str(base) == str(name_or_path):
+            raise ScenarioError(f"{name_or_path}: extends: cycle through {base}")
+        parent, _ = read_document(base, _chain + (str(name_or_path),))
+        data = _merge(parent, data)
+    return data, str(name_or_path)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
 
 
 def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Scenario:
@@ -409,7 +573,8 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     na = system.agent_states(att)
     masses = np.array([a.mass or sc.agent.mass for a in sc.agents])
     inertia = np.array([a.inertia or sc.agent.inertia for a in sc.agents], dtype=float)
-    law = system.LAW_KNOWN if sc.control.law == "known" else system.LAW_ADAPTIVE
+    law = {"known": system.LAW_KNOWN, "adaptive": system.LAW_ADAPTIVE,
+           "consensus": system.LAW_ADAPTIVE, "attitude": system.LAW_ATTITUDE}[sc.control.law]
     L = np.zeros((n, n))
     if sc.control.law == "consensus":
         L = laplacian(sc.control.estimation.graph, n)
@@ -427,7 +592,9 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         "contact_b": np.full(n, sc.contact.stiffness), "contact_p": np.full(n, float(sc.contact.p)),
         "est_gain": np.full(n, sc.control.estimation.gain), "psi_des": np.full(n, att_c.yaw),
         "cos_psi": np.full(n, np.cos(att_c.yaw)), "sin_psi": np.full(n, np.sin(att_c.yaw)),
-        "K": tile(att_c.K), "Kp": tile(att_c.Kp), "Kd": tile(att_c.Kd)}
+        "K": tile(att_c.K), "Kp": tile(att_c.Kp), "Kd": tile(att_c.Kd),
+        "K_f": tile(np.ravel(sc.control.K if sc.control.K is not None else np.zeros((3, 3)))),
+        "rho": tile(att_c.contact_offset)}
     agent = np.column_stack([np.reshape(columns[name], (n, size))
                              for name, size in system.AGENT_PARAMS])
     p = system.Params(
@@ -441,6 +608,7 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         thrust_mode=0 if att_c.thrust == "norm" else 1, thrust_clip=int(att_c.thrust_clip),
         heading_rate=att_c.heading_rate, feedforward=int(att_c.feedforward == "exact"),
         max_speed=sc.simulation.max_speed,
+        **_rigid_params(sc),
     )
     y0 = np.zeros(system.state_size(p))
     x_c = np.array(sc.payload.position, dtype=float)
@@ -456,4 +624,64 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     pay = n * na
     y0[pay:pay + 3] = x_c
     y0[pay + 3:pay + 6] = sc.payload.velocity
+    if p.payload == system.PAYLOAD_RIGID:   # a_i = x_c + R_c r_i (5.5)
+        q0 = np.array(sc.payload.attitude)
+        y0[pay + system.Q:pay + system.Q + 4] = q0
+        y0[pay + system.OMEGA_C:pay + system.OMEGA_C + 3] = sc.payload.angular_velocity
+        for i, a in enumerate(sc.agents):
+            y0[i * na + system.X:i * na + system.X + 3] = x_c + quat_to_R(q0) @ a.attachment
+    if sc.payload.preload:
+        _preload(p, y0)
+    if att_c.start_at_desired:
+        _start_at_desired_attitude(p, y0)
     return p, y0
+
+
+def _rigid_params(sc: Scenario) -> dict:
+    """The rigid-payload fields of system.Params (zeros for a point-mass payload)."""
+    B = np.zeros((1, system.NP_RIGID))
+    cols = {}
+    if sc.payload.kind == "rigid":
+        I_c = np.array(sc.payload.inertia)
+        pa = sc.control.payload_attitude
+        r_bar, G0_inv = attachment_geometry(np.array([a.attachment for a in sc.agents], float))
+        cols = {"I_c": I_c, "I_c_inv": np.linalg.inv(I_c), "q_d": pa.q_d,
+                "R_d": quat_to_R(pa.q_d), "r_bar": r_bar, "G0_inv": G0_inv,
+                "k_q": pa.k_q, "k_Omega": pa.k_Omega}
+    for name, v in cols.items():
+        k = system.RIGID_OFFSET[name]
+        B[0, k:k + dict(system.RIGID_PARAMS)[name]] = np.ravel(v)
+    offset = sc.attitude.contact_offset
+    torque = (system.TORQUE_NONE if not any(offset) else system.TORQUE_CANCELLED
+              if sc.attitude.cancel_contact_torque else system.TORQUE_FELT)
+    return {"payload": system.PAYLOAD_RIGID if sc.payload.kind == "rigid" else system.PAYLOAD_POINT,
+            "rigid": B, "contact_torque": torque,
+            "fd_rate": FD_RATE_EXACT if sc.control.payload_attitude.fd_rate == "exact"
+            else FD_RATE_ZERO}
+
+
+def _preload(p, y0):
+    """Move each agent to where its contact force equals its setpoint f_i^d(0): x_i = a_i + z_i^d,
+    evaluated by the compiled closed loop itself."""
+    from . import integrate  # noqa: PLC0415 (the compiled core, loaded only when needed)
+
+    S = integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)[0]
+    for i in range(p.n):
+        o = i * system.NS_AGENT
+        z = S[o + system.S_Z:o + system.S_Z + 3]
+        kind, b, e = p.contact_kind, p.agent[i, system.P_CB], p.agent[i, system.P_CP]
+        z_d = contact.deformation(kind, b, e, S[o + system.S_FD:o + system.S_FD + 3])
+        y0[i * p.na + system.X:i * p.na + system.X + 3] += np.array(z_d) - z
+
+
+def _start_at_desired_attitude(p, y0):
+    """Set each quadcopter's attitude to the one its force law asks for at t = 0, at rest."""
+    from . import integrate  # noqa: PLC0415
+
+    S = integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)[0]
+    for i in range(p.n):
+        o, b = i * system.NS_AGENT, i * p.na + system.ATT
+        if p.attitude == system.ATT_PD:
+            y0[b:b + 3] = S[o + system.S_EULD:o + system.S_EULD + 3]
+        elif p.attitude == system.ATT_GEOMETRIC:
+            y0[b:b + 9] = S[o + system.S_RD:o + system.S_RD + 9]

@@ -15,7 +15,9 @@ State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
     [7:]  attitude states: none (ideal actuation); Phi_i, Phi_i' (Euler PD; rad, rad/s);
           or R_i row by row (9) and the body rate Omega_i (rad/s) (geometric, (2.25)-(2.27))
 
-then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)].
+then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)] for a point mass; a rigid
+payload (Ch. 5) adds its attitude and rate, ``y[N*na : N*na + 13]`` = [x_c (m), x_c' (m/s),
+q = [q0, qv] (unit quaternion, scalar first, (5.1)), Omega_c (rad/s, inertial frame)].
 """
 
 from __future__ import annotations
@@ -30,21 +32,32 @@ from .control.allocation import attitude_rates, force_to_attitude
 from .control.attitude import pd_torque
 from .control import geometric as geo
 from .control.force import commanded_force, mass_estimate_rate
+from .control.payload_attitude import (FD_RATE_EXACT, agent_setpoint, attitude_force,
+                                       attitude_force_rate, contact_torque_body,
+                                       setpoint_terms, setpoint_wrenches)
 from . import vec3 as v3
-from .geometry import E3, R_to_euler, euler_to_R, gimbal_margin, psi_thesis
+from .geometry import E3, R_to_euler, euler_rot, euler_to_R, gimbal_margin, psi_thesis, quat_rate, quat_rot
 from .models import contact
 from .models.payload import deformation, point_mass_acceleration
 from .models.quadrotor import applied_force, euler_attitude_acceleration, translational_acceleration
+from .models.rigid_payload import angular_accelerations
 
 # Attitude loops and the number of attitude states each adds to an agent
 ATT_IDEAL, ATT_PD, ATT_GEOMETRIC = 0, 1, 2
 ATTITUDE_STATES = (0, 6, 12)
 # Force laws
-LAW_KNOWN, LAW_ADAPTIVE = 0, 1
+LAW_KNOWN, LAW_ADAPTIVE, LAW_ATTITUDE = 0, 1, 2   # LAW_ATTITUDE: (5.15)-(5.21), rigid payload
+# Payload models: point mass (2.7) or rigid body (5.1)-(5.9)
+PAYLOAD_POINT, PAYLOAD_RIGID = 0, 1
+# Contact torque (5.14) on the quadcopters: none (contact at the centre of mass), felt, or
+# felt and cancelled by M_i = M_bar_i - tau_{i,f} (f_i measured)
+TORQUE_NONE, TORQUE_FELT, TORQUE_CANCELLED = 0, 1, 2
 
 # Agent state offsets
 X, V, MHAT, ATT = 0, 3, 6, 7
 PAYLOAD_STATES = 6
+# Rigid payload: 13 states, quaternion and inertial angular velocity after x_c, x_c'
+RIGID_STATES, Q, OMEGA_C = 13, 6, 10
 
 # Status codes written by evaluate() and reported by the integrator
 OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT, ATTITUDE_UNDEFINED = (
@@ -88,6 +101,9 @@ AGENT_SIGNALS = (
     Signal("R_des_accel", "1/s^2", 9, "its second derivative (2.47), rows; geometric only"),
     Signal("Omega_des", "rad/s", 3, "desired body rate Omega_i^d (2.29); geometric loop only"),
     Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
+    Signal("f_rate", "N/s", 3, "contact-force rate f_i' (rigid payload)"),
+    Signal("z_tilde", "m", 3, "deformation error z_i^d - z_i, z_i^d = z(f_i^d) (5.4.1)"),
+    Signal("xi_f", "m/s", 3, "xi_i = x_i' - v^d - Gamma_i (f_i^d - f_i) (5.18)"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -100,6 +116,11 @@ TEAM_SIGNALS = (
     Signal("f_sum", "N", 3, "sum of the contact forces"),
     Signal("V", "J", 1, "Lyapunov function V of (3.13) / V_1 of (4.7), (4.27)"),
     Signal("V2", "J", 1, "estimate Lyapunov term V_2 of (4.12) / (4.34)"),
+    Signal("q", "1", 4, "payload attitude quaternion [q0, qv] (5.1) (rigid payload)"),
+    Signal("q_v_e", "1", 3, "vector part of the attitude error q^e = (q^d)^* q (5.16)"),
+    Signal("Omega_c", "rad/s", 3, "payload angular velocity, inertial frame (5.3)"),
+    Signal("Omega_c_rate", "rad/s^2", 3, "payload angular acceleration, corrected (5.9)"),
+    Signal("xi_c", "m/s", 3, "payload velocity error x_c' - v^d (5.23)"),
 )
 
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
@@ -121,10 +142,18 @@ TEAM_OFFSET, NS_TEAM = _offsets((s.name, s.size) for s in TEAM_SIGNALS)
 #: every agent's numbers from one object instead of a dozen).
 AGENT_PARAMS = (("m", 1), ("J", 3), ("Gamma", 9), ("r", 3), ("contact_b", 1),
                 ("contact_p", 1), ("est_gain", 1), ("psi_des", 1), ("cos_psi", 1),
-                ("sin_psi", 1), ("K", 3), ("Kp", 3), ("Kd", 3))
+                ("sin_psi", 1), ("K", 3), ("Kp", 3), ("Kd", 3), ("K_f", 9), ("rho", 3))
 AGENT_PARAM_OFFSET, NP_AGENT = _offsets(AGENT_PARAMS)
+P_KF, P_RHO = AGENT_PARAM_OFFSET["K_f"], AGENT_PARAM_OFFSET["rho"]
+#: Rigid-payload parameters, the one row of ``Params.rigid``: body inertia I_c and its inverse
+#: (rows), desired attitude q^d and R_c^d, centroid r_bar of the body-frame r_i and G_0^-1 of
+#: ``payload_attitude.attachment_geometry``, moment gains k_q, k_Omega of (5.16).
+RIGID_PARAMS = (("I_c", 9), ("I_c_inv", 9), ("q_d", 4), ("R_d", 9), ("r_bar", 3),
+                ("G0_inv", 9), ("k_q", 1), ("k_Omega", 1))
+RIGID_OFFSET, NP_RIGID = _offsets(RIGID_PARAMS)
+B_IC, B_ICI, B_QD, B_RD, B_RBAR, B_G0I, B_KQ, B_KOM = (RIGID_OFFSET[k] for k, _ in RIGID_PARAMS)
 P_M, P_J, P_GAMMA, P_R, P_CB, P_CP, P_GAIN, P_PSI, P_CPSI, P_SPSI, P_K, P_KP, P_KD = (
-    AGENT_PARAM_OFFSET[k] for k, _ in AGENT_PARAMS)
+    AGENT_PARAM_OFFSET[k] for k, _ in AGENT_PARAMS[:13])
 # Compile-time constants for the compiled code (numba freezes module-level ints).
 S_X, S_V, S_Z, S_F, S_FD, S_FD1, S_FC, S_FC1, S_FA, S_T, S_ACC = (
     AGENT_OFFSET[k] for k in ("x", "v", "z", "f", "f_d", "f_d_rate", "F_cmd", "F_cmd_rate", "F",
@@ -136,6 +165,9 @@ S_R, S_RD, S_RD1, S_RD2, S_OMD = (
     AGENT_OFFSET[k] for k in ("R", "R_des", "R_des_rate", "R_des_accel", "Omega_des"))
 G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("t_ref", "v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
+S_F1, S_ZT, S_XIF = (AGENT_OFFSET[k] for k in ("f_rate", "z_tilde", "xi_f"))
+G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
+    TEAM_OFFSET[k] for k in ("q", "q_v_e", "Omega_c", "Omega_c_rate", "xi_c"))
 
 
 class Params(NamedTuple):
@@ -167,6 +199,10 @@ class Params(NamedTuple):
     heading_rate: float       # b1d = [cos(w t), sin(w t), 0], w in rad/s (2.33: w = pi)
     feedforward: int          # 1: exact Omega_d, Omega_d' (2.29), (2.31); 0: both zero
     max_speed: float          # any speed above this stops the run (m/s)
+    payload: int              # PAYLOAD_POINT | PAYLOAD_RIGID
+    rigid: np.ndarray         # (1, NP_RIGID) rigid-payload parameters, columns RIGID_PARAMS
+    fd_rate: int              # f^d' in u_i' of (5.19): FD_RATE_ZERO | FD_RATE_EXACT
+    contact_torque: int       # TORQUE_NONE | TORQUE_FELT | TORQUE_CANCELLED (5.14)
 
 
 def agent_param(p: Params, name: str) -> np.ndarray:
@@ -184,7 +220,7 @@ def agent_states(attitude: int) -> int:
 @njit(cache=True, error_model="numpy")
 def state_size(p):
     """Length of the state vector."""
-    return p.n * p.na + PAYLOAD_STATES
+    return p.n * p.na + (RIGID_STATES if p.payload == PAYLOAD_RIGID else PAYLOAD_STATES)
 
 
 @njit(cache=True, error_model="numpy")
@@ -288,6 +324,74 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
+    """Rigid payload (5.1)-(5.9) and the team part of the Ch. 5 setpoints (5.15)-(5.21).
+
+    Reads the contact deformations and forces already in ``sig``; writes each contact-force
+    rate f_i' = Hess P(z_i) z_i' with z_i' = x_i' - a_i' (5.6), and the derivatives of q
+    (5.3)-(5.4) and Omega_c (corrected (5.9)). Returns the payload acceleration (5.8),
+    Omega_c', the body rate w = R_c^T Omega_c and w', and the (c, omega) coefficients of the
+    setpoints and their two rates (``payload_attitude.setpoint_terms``).
+    """
+    n, na, pay, A, B = p.n, p.na, p.n * p.na, p.agent, p.rigid
+    zero = (0.0, 0.0, 0.0)
+    tau, tau1 = zero, zero
+    sF, st, sF1, st1, sF2, st2 = zero, zero, zero, zero, zero, zero
+    for i in range(n):
+        b, o = i * na, i * NS_AGENT
+        r_b = _at3(A, i, P_R)
+        rho = v3.mv(Rc, r_b)
+        z, f = _get3(sig, o + S_Z), _get3(sig, o + S_F)
+        z1 = v3.sub(v3.sub(_get3(y, b + V), v_c), v3.cross(Om, rho))
+        f1 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], z, z1, zero)[0]
+        _put3(sig, o + S_F1, f1)
+        # Moment on the payload and its rate, d/dt (R_c r_i) = Omega_c x R_c r_i.
+        tau = v3.add(tau, v3.cross(rho, f))
+        tau1 = v3.add(tau1, v3.add(v3.cross(v3.cross(Om, rho), f), v3.cross(rho, f1)))
+        # Net wrench Lambda_0 s of the payload-frame squeeze input and of its rates.
+        s, s1, s2 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3), _get3(sig, o + S_SQ + 6)
+        sF, st = v3.add(sF, s), v3.add(st, v3.cross(r_b, s))
+        sF1, st1 = v3.add(sF1, s1), v3.add(st1, v3.cross(r_b, s1))
+        sF2, st2 = v3.add(sF2, s2), v3.add(st2, v3.cross(r_b, s2))
+    a_c = point_mass_acceleration(f_sum, p.M_c, p.g)
+    Om1, Om2, w, w1 = angular_accelerations(Rc, Om, tau, tau1, _mat3(B, 0, B_IC),
+                                            _mat3(B, 0, B_ICI))
+    q_d = (B[0, B_QD], B[0, B_QD + 1], B[0, B_QD + 2], B[0, B_QD + 3])
+    q_e, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
+        q, q_d, _mat3(B, 0, B_RD), Om, Om1, Om2, p.M_c, p.g, B[0, B_KOM], B[0, B_KQ])
+    c0, o0, c1, o1, c2, o2 = setpoint_terms(Rc, Om, h_F, h_t, w_F, w_t, w1_F, w1_t, (sF, st),
+                                            (sF1, st1), (sF2, st2), _at3(B, 0, B_RBAR),
+                                            _mat3(B, 0, B_G0I), n)
+    dq = quat_rate(q, Om)
+    for j in range(4):
+        dydt[pay + Q + j] = dq[j]
+    _put3(dydt, pay + OMEGA_C, Om1)
+    if log:
+        tb = n * NS_AGENT
+        for j in range(4):
+            sig[tb + G_Q + j] = q[j]
+        _put3(sig, tb + G_QVE, (q_e[1], q_e[2], q_e[3]))
+        _put3(sig, tb + G_OMC, Om)
+        _put3(sig, tb + G_OMC1, Om1)
+        _put3(sig, tb + G_XIC, v3.sub(v_c, v_d))
+    return a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _attitude_command_rate(p, i, sig, v, a, v_c, a_c, Om, Om1, Rc, v_d1, K, Gamma, f_d1, f_d2):
+    """F_i' of the Ch. 5 law (5.19), for the exact desired-angle rates of the PD loop: needs
+    f_i'' from z_i'' = x_i'' - a_i'', a_i'' = x_c'' + Omega_c' x rho + Omega_c x (Omega_c x rho),
+    rho = R_c r_i."""
+    A = p.agent
+    rho = v3.mv(Rc, _at3(A, i, P_R))
+    z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
+    z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
+    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
+                                 _get3(sig, i * NS_AGENT + S_Z), z1, z2)
+    return attitude_force_rate(K, Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def evaluate(t, y, p, dydt, sig, status, log):
     """State derivative ``dydt`` and signal row ``sig`` of the closed loop at time ``t``.
 
@@ -307,12 +411,20 @@ def evaluate(t, y, p, dydt, sig, status, log):
     sh, sh1, sh2 = _get3(sig, tb + G_SH), _get3(sig, tb + G_SH + 3), _get3(sig, tb + G_SH + 6)
     s, s1 = sh[0], sh1[0]
     share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
+    rigid = p.payload == PAYLOAD_RIGID
+    if rigid:
+        q = (y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3])
+        Om = _get3(y, pay + OMEGA_C)
+    else:
+        q, Om = (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    Rc = quat_rot(q)
 
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
         b, o = i * na, i * NS_AGENT
-        z = deformation(_get3(y, b + X), x_c, _at3(A, i, P_R))
+        r_i = _at3(A, i, P_R)
+        z = deformation(_get3(y, b + X), x_c, v3.mv(Rc, r_i) if rigid else r_i)  # (5.5), (5.7)
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
@@ -326,6 +438,13 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 consensus += p.laplacian[i, j] * y[j * na + MHAT]
             dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, y[b + V + 2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
+
+    zero = (0.0, 0.0, 0.0)
+    a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2 = (zero, zero, zero, zero, zero, zero, zero, zero,
+                                               zero, zero)
+    if rigid:
+        a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2 = _rigid_payload(
+            y, p, sig, dydt, log, v_c, q, Om, Rc, (fs0, fs1, fs2), v_d)
 
     for i in range(n):
         b, o = i * na, i * NS_AGENT
@@ -343,6 +462,14 @@ def evaluate(t, y, p, dydt, sig, status, log):
         m, psi_des = A[i, P_M], A[i, P_PSI]
         Gamma = _mat3(A, i, P_GAMMA)
         F = commanded_force(Gamma, v, v_d, f_d, m, g)
+        f_d2, xi_f = zero, zero
+        if p.law == LAW_ATTITUDE:   # setpoints (5.21) from the payload state, force law (5.19)
+            d = v3.sub(_at3(A, i, P_R), _at3(p.rigid, 0, B_RBAR))
+            f_d, f_d1, f_d2 = agent_setpoint(Rc, w, w1, d, sq, sq1, sq2, c0, o0, c1, o1, c2, o2)
+            if p.fd_rate != FD_RATE_EXACT:   # the shortcut f^d' = 0 of 5.5.3 in u_i'
+                f_d2 = zero
+            F, xi_f = attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f, _get3(sig, o + S_F1),
+                                     f_d, f_d1 if p.fd_rate == FD_RATE_EXACT else zero, m, g)
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
@@ -376,13 +503,22 @@ def evaluate(t, y, p, dydt, sig, status, log):
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
+            if p.law == LAW_ATTITUDE:
+                F1 = _attitude_command_rate(p, i, sig, v, a, v_c, a_c, Om, Om1, Rc, v_d1,
+                                            _mat3(A, i, P_KF), Gamma, f_d1, f_d2)
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
             tau = pd_torque(p.pd_form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, _at3(A, i, P_K),
                             _at3(A, i, P_KP), _at3(A, i, P_KD), p.pd_length)
+            tau_body = tau
+            if p.contact_torque != TORQUE_NONE:   # tau_{i,f} of (5.14)
+                tau_f = contact_torque_body(euler_rot(Phi), _at3(A, i, P_RHO), f)
+                if p.contact_torque == TORQUE_CANCELLED:
+                    tau = v3.sub(tau, tau_f)        # M_i = M_bar_i - tau_{i,f}
+                tau_body = v3.add(tau, tau_f)
             _put3(dydt, b + ATT, Phi_dot)
-            _put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau, J))
+            _put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau_body, J))
             if gimbal_margin(Phi[1]) < 1e-3:
                 _fail(status, GIMBAL_LOCK, i, Phi[1])
         _put3(dydt, b + X, v)
@@ -421,8 +557,13 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _put3(sig, o + S_R + 3 * r, R[r])
                 _put3(sig, o + S_RD + 3 * r, Rd[r])
             sig[o + S_PSI] = psi_thesis(R, Rd)
+            if p.law == LAW_ATTITUDE:
+                z_d = contact.deformation(p.contact_kind, A[i, P_CB], A[i, P_CP], f_d)
+                _put3(sig, o + S_ZT, v3.sub(z_d, _get3(sig, o + S_Z)))
+                _put3(sig, o + S_XIF, xi_f)
 
-    a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
+    if not rigid:
+        a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
@@ -431,16 +572,24 @@ def evaluate(t, y, p, dydt, sig, status, log):
         _put3(sig, tb + G_AC, a_c)
         _put3(sig, tb + G_FS, (fs0, fs1, fs2))
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+        if rigid:   # (3.13), (4.12) are about a point-mass payload
+            sig[tb + G_V1] = sig[tb + G_V2] = np.nan
 
 
 @njit(cache=True, error_model="numpy")
 def project(y, p):
-    """Put every integrated rotation back on SO(3) after an integrator step.
+    """Put every integrated rotation back on SO(3) after an integrator step, and the payload
+    quaternion back on the unit sphere.
 
     One Newton-Schulz step of the polar decomposition, R <- R (3 I - R^T R) / 2, which is the
     nearest rotation to second order in the drift E = R^T R - I (RK4 leaves E ~ 1e-7 per
     violent transient at 2 ms; after the step it is ~1e-14).
     """
+    if p.payload == PAYLOAD_RIGID:   # back to a unit quaternion (RK4 drifts ~1e-9 per step)
+        k = p.n * p.na + Q
+        nq = np.sqrt(y[k] ** 2 + y[k + 1] ** 2 + y[k + 2] ** 2 + y[k + 3] ** 2)
+        for j in range(4):
+            y[k + j] /= nq
     if p.attitude != ATT_GEOMETRIC:
         return
     for i in range(p.n):

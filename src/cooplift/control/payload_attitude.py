@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from cooplift import vec3 as v3
-from cooplift.geometry import E3, hat, qmul, quat_rot, quat_to_R
+from cooplift.geometry import hat, qmul, quat_rot, quat_to_R
 from cooplift.models.rigid_payload import contact_wrench, inv3
 
 # Choices of f^d' in u_i' of (5.19): zero is the shortcut of the last paragraph of 5.5.3.
