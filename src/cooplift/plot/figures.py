@@ -22,7 +22,7 @@ COMPONENT_NAMES = {"euler": ("roll", "pitch", "yaw")}
 
 class Spec(NamedTuple):
     kind: str        # agents | components | team | norm | estimates | agent1 | graph | snapshots
-                     # | xy | payload_error
+                     # | xy | payload_error | team_norm | velocity_errors
     signal: str
     caption: str
     component: Optional[int] = None
@@ -99,6 +99,28 @@ FIGURES: dict[str, Spec] = {
                  "roll phi (deg)", DEG),
     "4.25": Spec("agents", "euler", "Desired and actual pitch angles", 1, "euler_des",
                  "pitch theta (deg)", DEG),
+    # Chapter 5: rigid payload, attitude by force setpoints (5.5.3-a: 5.1-5.4; -b-stable: 5.5-)
+    "5.1": Spec("norm", "z_tilde", "Magnitude of z_tilde_i = z_i^d - z_i",
+                ylabel="|z_tilde_i| (m)"),
+    "5.2": Spec("velocity_errors", "xi", "Velocity errors of the agents and the payload",
+                ylabel="|x' - v_d| (m/s)"),
+    "5.3": Spec("team", "Omega_c", "Angular velocity of the payload Omega_c goes to zero",
+                ylabel="Omega_c (rad/s)"),
+    "5.4": Spec("team_norm", "q_v_e", "Orientation error |q_v^e| of the payload",
+                ylabel="|q_v^e| (1)"),
+    "5.5": Spec("snapshots", "x", "Agents and payload (disc, body x axis red, contact points)"),
+    "5.6": Spec("norm", "z_tilde", "Magnitude of z_tilde_i goes to zero",
+                ylabel="|z_tilde_i| (m)"),
+    "5.7": Spec("velocity_errors", "xi", "Velocity errors of the agents and the payload",
+                ylabel="|x' - v_d| (m/s)"),
+    "5.8": Spec("team", "Omega_c", "Angular velocity of the payload Omega_c goes to zero",
+                ylabel="Omega_c (rad/s)"),
+    "5.9": Spec("team_norm", "q_v_e", "Orientation error |q_v^e| of the payload",
+                ylabel="|q_v^e| (1)"),
+    "5.10": Spec("agents", "euler", "Desired and actual roll angles", 0, "euler_des",
+                 "roll phi (deg)", DEG),
+    "5.11": Spec("agents", "euler", "Desired and actual pitch angles", 1, "euler_des",
+                 "pitch theta (deg)", DEG),
 }
 
 
@@ -153,6 +175,14 @@ def figure(traj, number: str):
                 ax.plot(t, x[:, i], label=_agent_label(i))
         elif spec.kind == "payload_error":
             ax.plot(t, np.linalg.norm(traj["v_c"] - traj["v_d"][:, 0], axis=-1), label="payload")
+        elif spec.kind == "team_norm":
+            ax.semilogy(t, np.linalg.norm(traj[spec.signal], axis=-1), label="payload")
+        elif spec.kind == "velocity_errors":
+            x = np.linalg.norm(traj[spec.signal], axis=-1)
+            for i in range(traj.n_agents):
+                ax.plot(t, x[:, i], label=_agent_label(i))
+            ax.plot(t, np.linalg.norm(traj["v_c"] - traj["v_d"][:, 0], axis=-1), "k--",
+                    label="payload")
         elif spec.kind == "estimates":
             M = traj["M_hat"]
             for i in range(traj.n_agents):
@@ -222,6 +252,8 @@ def _graph(traj, spec):
 
 def _snapshots(traj, spec, times=None):
     """3D snapshots: payload (disc of its radius), agents, links, at several instants."""
+    if traj.meta["scenario"]["payload"].get("kind") == "rigid":
+        return _rigid_snapshots(traj, times)
     x, xc = traj["x"], traj["x_c"]
     radius = traj.meta["scenario"]["payload"]["radius"]
     times = times or np.linspace(traj.t[0], traj.t[-1], 6)
@@ -242,6 +274,43 @@ def _snapshots(traj, spec, times=None):
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.legend(fontsize=8)
+    return fig
+
+
+def _rigid_snapshots(traj, times=None):
+    """Fig. 5.5: one 3D panel per instant of the first 20 s, centred on the payload and to
+    scale, so its rotation is visible: the disc in its body x-y plane, its body x axis (red),
+    the contact points a_i = x_c + R_c r_i (5.5, light blue) and the agents."""
+    from ..geometry import quat_to_R  # noqa: PLC0415
+
+    sc = traj.meta["scenario"]
+    radius = sc["payload"]["radius"]
+    r_body = np.array([a["attachment"] for a in sc["agents"]])
+    times = times or np.linspace(traj.t[0], min(traj.t[-1], 20.0), 6)
+    th = np.linspace(0, 2 * np.pi, 60)
+    disc = radius * np.column_stack([np.cos(th), np.sin(th), np.zeros_like(th)])
+    fig = plt.figure(figsize=(11, 7))
+    half = 1.6 * radius
+    for k, tk in enumerate(times):
+        j = int(np.argmin(np.abs(traj.t - tk)))
+        ax = fig.add_subplot(2, (len(times) + 1) // 2, k + 1, projection="3d")
+        c, R = traj["x_c"][j], quat_to_R(traj["q"][j])
+        ax.plot(*(c + disc @ R.T).T, color="0.3")
+        ax.plot(*np.column_stack([c, c + 1.3 * radius * R[:, 0]]), color="red", lw=2.5,
+                label="payload x axis")
+        anchors = c + r_body @ R.T
+        ax.scatter(*anchors.T, color="deepskyblue", s=18, label="contact points a_i")
+        for i in range(traj.n_agents):
+            xi = traj["x"][j, i]
+            ax.plot(*np.column_stack([anchors[i], xi]), color=f"C{i}", lw=1.5)
+            ax.scatter(*xi, color=f"C{i}", s=30, label=_agent_label(i))
+        for set_lim, v in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), c):
+            set_lim(v - half, v + half)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_title(f"t = {traj.t[j]:.1f} s, x_c = {c[0]:.1f} m", fontsize=9)
+        ax.tick_params(labelsize=6)
+        if k == 0:
+            ax.legend(fontsize=7, loc="upper left")
     return fig
 
 
