@@ -1,0 +1,363 @@
+"""Thesis Ch. 5 in the compiled closed loop: rigid payload turned by force setpoints alone.
+
+The scenarios' claims (5.5.3-a, -b-stable, both f^d' choices; the printed (5.56) as errata),
+the compiled loop against an independent numpy/scipy DOP853 reference, f^d' and the payload
+rates against finite differences along a run, Theorem 5.1's time-scale separation, quaternion
+norm, a free tumbling payload's invariants, 4 and 6 agents, the contact torque (5.14) and bad
+input.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from test_payload_attitude import closed_loop_rhs, make_args
+
+import cooplift as cl
+from cooplift import integrate, system
+from cooplift.analysis import settling_time
+from cooplift.control.payload_attitude import FD_RATE_EXACT, FD_RATE_ZERO
+from cooplift.geometry import quat_to_R
+from cooplift.scenario import ScenarioError, build, from_dict, read_document
+
+CONVERGING = ["5.5.3-a", "5.5.3-a-zero-rate", "5.5.3-b-stable", "5.5.3-b-stable-zero-rate"]
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {n: cl.simulate(cl.load_scenario(f"thesis/{n}")) for n in CONVERGING + ["5.5.3-b"]}
+
+
+def norms(traj, name):
+    return np.linalg.norm(traj[name], axis=-1)
+
+
+@pytest.mark.parametrize("name", CONVERGING)
+def test_every_claim_of_the_scenario_passes(runs, name):
+    claims = runs[name].summary()["claims"]
+    assert len(claims) >= 7
+    assert not [(c["name"], c["measured"]) for c in claims if c["status"] != "pass"]
+
+
+@pytest.mark.parametrize("name", CONVERGING)
+def test_payload_turns_90_degrees_and_everything_converges(runs, name):
+    r = runs[name]
+    assert r.ok
+    # the payload frame's x axis ends along y: a quarter turn about z
+    R = quat_to_R(r["q"][-1])
+    assert np.allclose(R[:, 0], [0, 1, 0], atol=1e-4) and np.allclose(R[:, 2], [0, 0, 1], atol=1e-4)
+    assert norms(r, "q_v_e")[0] == pytest.approx(1 / np.sqrt(2))
+    assert norms(r, "q_v_e")[-1] < 1e-4 and norms(r, "Omega_c")[-1] < 1e-4
+    assert norms(r, "z_tilde")[-1].max() < 1e-6
+    assert norms(r, "xi")[-1].max() < 1e-3 and norms(r, "xi_c")[-1] < 1e-3
+    assert np.abs(r["f"][-1] - r["f_d"][-1]).max() < 1e-3
+    # the setpoints carry the weight (5.15) and the squeeze turned with the payload (5.5.1)
+    assert np.allclose(r["f_d"][-1].sum(axis=0), [0, 0, 1.5 * 9.81], atol=1e-9)
+    R_end = quat_to_R(r["q"][-1])
+    assert np.allclose(r["f_d"][-1, 0, :2], (R_end @ [0.0, -2.0, 0.0])[:2], atol=1e-3)
+
+
+def test_printed_5_56_diverges_and_its_claims_are_errata(runs):
+    r = runs["5.5.3-b"]
+    assert not r.ok and r.t[-1] < 1.5
+    assert norms(r, "Omega_c").max() > 10.0          # from rest: a spin-up, not a slow drift
+    claims = r.summary()["claims"]
+    assert claims and all(c["status"] == "erratum" for c in claims)
+    assert all("Theorem 5.1" in c["erratum"] or "as above" in c["erratum"] for c in claims)
+    # with the exact rate the printed gains diverge too (f^d' = 0 is not the cause)...
+    zero = cl.simulate(cl.variant(cl.load_scenario("thesis/5.5.3-b"),
+                                  {"control.payload_attitude.fd_rate": "zero"}))
+    assert not zero.ok and zero.t[-1] < 1.5
+    # ... and so they do with ideal actuation (not the PD loop's fault)
+    ideal = cl.simulate(cl.variant(cl.load_scenario("thesis/5.5.3-b"), {"attitude.loop": "ideal"}))
+    assert (not ideal.ok) or norms(ideal, "Omega_c").max() > 10.0
+
+
+@pytest.mark.parametrize("mode", ["", "-zero-rate"])
+def test_b_stable_converges_faster_than_a(runs, mode):
+    """Settling of |q_v^e| below 1e-3 and of |Omega_c| below 1e-3: at least 3.5 times faster."""
+    a, b = runs["5.5.3-a" + mode], runs["5.5.3-b-stable" + mode]
+    for name in ("q_v_e", "Omega_c"):
+        t_a = settling_time(a.t, norms(a, name), 0.0, 1e-3)
+        t_b = settling_time(b.t, norms(b, name), 0.0, 1e-3)
+        assert 20.0 < t_a < 30.0 and 5.0 < t_b < 8.0
+        assert t_a / t_b > 3.2
+
+
+def test_setpoint_rates_match_finite_differences_along_a_run():
+    """The logged f^d' (exact derivative of (5.21)), Omega_c' and f' against central differences
+    of f^d, Omega_c and f along a compiled 5.5.3-b-stable run (1 ms output)."""
+    sc = cl.variant(cl.load_scenario("thesis/5.5.3-b-stable"),
+                    {"simulation.t_final": 3.0, "simulation.dt": 0.0005,
+                     "simulation.output_dt": 0.0005})
+    r = cl.simulate(sc)
+    h = r.t[1] - r.t[0]
+    for value, rate in (("f_d", "f_d_rate"), ("Omega_c", "Omega_c_rate"), ("f", "f_rate")):
+        fd = (r[value][2:] - r[value][:-2]) / (2 * h)
+        exact = r[rate][1:-1]
+        assert np.abs(fd - exact).max() < 1e-3 * np.abs(exact).max(), value
+        assert np.abs(exact).max() > 0.1   # the run is far from equilibrium
+
+
+def _compiled_vs_reference(gains, rate_mode, T=3.0):
+    fd_rate = "exact" if rate_mode == FD_RATE_EXACT else "zero"
+    sc = cl.variant(cl.load_scenario("thesis/5.5.3-a"), {
+        "attitude.loop": "ideal", "simulation.t_final": T, "simulation.dt": 0.0005,
+        "simulation.output_dt": 0.01, "control.Gamma": [gains["Gamma"]] * 3,
+        "control.K": [gains["K"]] * 3,
+        "control.payload_attitude": {"q_v_d": [0, 0, 1 / np.sqrt(2)], "k_q": gains["k_q"],
+                                     "k_Omega": gains["k_Omega"], "fd_rate": fd_rate}})
+    p, y0 = build(sc)
+    traj = cl.simulate(sc)
+    n, na, pay = p.n, p.na, p.n * p.na
+    # the reference's state: [x_c, x_c', q, Omega_c, x_1..x_N, x_1'..x_N']
+    def to_ref(y):
+        agents = y[:pay].reshape(n, na)
+        return np.concatenate([y[pay:pay + 13], agents[:, 0:3].ravel(), agents[:, 3:6].ravel()])
+    args = make_args(np.array([a.attachment for a in sc.agents]),
+                     np.array([a.squeeze[0].value for a in sc.agents]),
+                     np.array([np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)]), gains,
+                     rate_mode=rate_mode)
+    sol = solve_ivp(closed_loop_rhs, (0, T), to_ref(y0), method="DOP853", rtol=1e-10,
+                    atol=1e-12, args=args, t_eval=traj.t)
+    got = np.array([to_ref(y) for y in traj.states])
+    return np.abs(got - sol.y.T).max(axis=0), np.abs(sol.y).max(axis=1)
+
+
+@pytest.mark.parametrize("rate_mode", [FD_RATE_EXACT, FD_RATE_ZERO])
+@pytest.mark.parametrize("which", ["5.55", "5.56, Gamma 0.03"])
+def test_compiled_loop_matches_an_independent_reference(which, rate_mode):
+    """Ideal actuation: the compiled RK4 run (0.5 ms) against scipy DOP853 (rtol 1e-10) on the
+    numpy right-hand side of tests/test_payload_attitude.py, assembled independently."""
+    gains = (dict(K=0.2, Gamma=0.01, k_q=0.1, k_Omega=0.2) if which == "5.55"
+             else dict(K=1.0, Gamma=0.03, k_q=2.0, k_Omega=1.0))
+    err, scale = _compiled_vs_reference(gains, rate_mode)
+    # RK4's truncation error at 0.5 ms on the 41 rad/s payload-rotation spring mode,
+    # (41 rad/s * 0.5 ms)^4 = 1.6e-7, bounds the agreement (measured: 3e-8 to 1e-7)
+    assert (err / np.maximum(scale, 1e-2)).max() < 2e-7
+    assert err[6:10].max() < 2e-9          # quaternion
+    assert err[0:6].max() < 1e-9           # payload position (m) and velocity (m/s)
+
+
+def _time_constant(t, x):
+    """First time after which x stays below 1/e of its initial value."""
+    return settling_time(t, x / x[0], 0.0, np.exp(-1.0))
+
+
+def test_time_scale_separation_of_theorem_5_1():
+    """Start with the contacts unloaded (z_tilde = z^d(0)): z_tilde decays on the fast time
+    scale, proportional to 1/(Gamma k), while xi_i of (5.18) and q_v^e decay on the slow one;
+    ideal actuation. Measured 1/e times: tau_z = 0.176 s (Gamma k = 10 1/s), 0.063 s (30 1/s);
+    tau_xi = 6.3 s, tau_q = 4.9 s for both."""
+    tau = {}
+    for gamma in (0.01, 0.03):
+        sc = cl.variant(cl.load_scenario("thesis/5.5.3-a"), {
+            "payload.preload": False, "attitude.loop": "ideal", "simulation.t_final": 30.0,
+            "simulation.dt": 0.001, "simulation.output_dt": 0.001, "control.Gamma": [gamma] * 3})
+        r = cl.simulate(sc)
+        assert r.ok
+
+        tau_z = _time_constant(r.t, norms(r, "z_tilde").max(axis=1))
+        tau_xi = _time_constant(r.t, norms(r, "xi_f").max(axis=1))
+        tau_q = _time_constant(r.t, norms(r, "q_v_e"))
+        lam = gamma * 1000.0
+        assert 1.0 / lam < tau_z < 2.0 / lam, (gamma, tau_z)
+        assert tau_z < 0.05 * min(tau_xi, tau_q), (tau_z, tau_xi, tau_q)
+        assert 4.0 < tau_q < 6.0 and 5.0 < tau_xi < 7.0   # slow: set by K_i, k_q, k_Omega
+        tau[gamma] = tau_z
+    assert 2.4 < tau[0.01] / tau[0.03] < 3.6   # the fast scale follows Gamma k
+
+
+def test_quaternion_stays_unit(runs):
+    """|q| = 1 to rounding along the runs (project() renormalizes after each step); the same
+    tumbling run integrated without it drifts."""
+    for name in ("5.5.3-a", "5.5.3-b-stable"):
+        assert np.abs(np.linalg.norm(runs[name]["q"], axis=1) - 1.0).max() < 1e-14
+    sc = _free_payload(dt=0.01)
+    r = cl.simulate(sc)
+    assert np.abs(np.linalg.norm(r["q"], axis=1) - 1.0).max() < 1e-14
+    p, y = build(sc)
+    dt, k = 0.01, p.n * p.na + system.Q
+    for j in range(500):   # plain RK4, no projection
+        t = j * dt
+        K1 = integrate.rhs(t, y, p)
+        K2 = integrate.rhs(t + dt / 2, y + dt / 2 * K1, p)
+        K3 = integrate.rhs(t + dt / 2, y + dt / 2 * K2, p)
+        K4 = integrate.rhs(t + dt, y + dt * K3, p)
+        y = y + dt / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+    assert abs(np.linalg.norm(y[k:k + 4]) - 1.0) > 1e-11
+
+
+def _free_payload(t_final=5.0, dt=0.001):
+    """A tumbling rigid payload with no contact (contact law 'none'): torque-free (5.9)."""
+    data, _ = read_document("thesis/5.5.3-a")
+    data.pop("claims")
+    data["contact"] = {"law": "none"}
+    data["attitude"] = {"loop": "ideal"}
+    data["payload"].update(inertia=[0.010, 0.0135, 0.020], angular_velocity=[3.0, -1.0, 2.0],
+                           preload=False)
+    data["simulation"] = {"t_final": t_final, "dt": dt, "output_dt": 0.01}
+    return from_dict(data)
+
+
+def test_free_rigid_payload_conserves_angular_momentum_and_energy():
+    r = cl.simulate(_free_payload())
+    assert r.ok
+    I_body = np.diag([0.010, 0.0135, 0.020])
+    L, E = [], []
+    for q, Om in zip(r["q"], r["Omega_c"]):
+        J = quat_to_R(q) @ I_body @ quat_to_R(q).T
+        L.append(J @ Om)
+        E.append(0.5 * Om @ J @ Om)
+    L, E = np.array(L), np.array(E)
+    assert np.abs(L - L[0]).max() < 1e-9 * np.linalg.norm(L[0])
+    assert np.abs(E - E[0]).max() < 1e-9 * E[0]
+    assert np.linalg.norm(r["Omega_c"][-1] - r["Omega_c"][0]) > 0.5   # it really tumbles
+    assert np.allclose(r["acc_c"], [0, 0, -9.81], atol=1e-12)          # free fall (5.8)
+
+
+def _team(n_points, q_v_d=None, axis=None, angle=None, inertia=(0.0135,) * 3, loop="pd"):
+    """Agents at the given body-frame points, each squeezing 2 N towards the centre plus a common
+    offset that the null-space projection must remove; gains (5.56) with Gamma = 0.03."""
+    data, _ = read_document("thesis/5.5.3-b-stable")
+    data.pop("claims")
+    offset = np.array([0.5, -0.3, 0.2])
+    data["agents"] = [{"attachment": list(r), "squeeze": list(-2.0 * r / np.linalg.norm(r) + offset)}
+                      for r in n_points]
+    target = {"q_v_d": q_v_d} if q_v_d is not None else {"axis": axis, "angle": angle}
+    data["control"]["payload_attitude"] = {**target, "k_q": 2.0, "k_Omega": 1.0}
+    data["payload"]["inertia"] = list(inertia)
+    data["attitude"]["loop"] = loop
+    return from_dict(data)
+
+
+SQUARE = 0.15 * np.array([[1.0, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]])
+OCTAHEDRON = 0.15 * np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
+
+
+@pytest.mark.parametrize("points, axis, angle, inertia", [
+    (SQUARE, [1, -2, 3], np.deg2rad(120), (0.0135,) * 3),
+    (OCTAHEDRON, [0.3, 1, -0.5], np.deg2rad(150), (0.010, 0.0135, 0.020)),
+], ids=["N=4 square", "N=6 octahedron"])
+def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia):
+    sc = _team(points, axis=axis, angle=angle, inertia=inertia)
+    r = cl.simulate(sc)
+    assert r.ok, r.meta["status"]["message"]
+    q_d = sc.control.payload_attitude.q_d
+    assert norms(r, "q_v_e")[0] == pytest.approx(np.sin(angle / 2))
+    assert np.abs(np.abs(r["q"][-1] @ q_d) - 1.0) < 1e-8
+    assert norms(r, "q_v_e")[-1] < 1e-4 and norms(r, "Omega_c")[-1] < 1e-4
+    assert norms(r, "xi")[-1].max() < 1e-3 and norms(r, "z_tilde")[-1].max() < 1e-6
+    # the common offset was projected out: net force M_c g e3 and the moment of (5.16) only
+    assert np.allclose(r["f_d"][-1].sum(axis=0), [0, 0, 1.5 * 9.81], atol=1e-9)
+
+
+def test_user_squeeze_is_projected_on_the_null_space():
+    """5.5.1's squeeze forces are in the null space already; adding a common offset (net force,
+    no moment) or a net moment changes nothing after the projection (Lambda f_N = 0)."""
+    base = cl.load_scenario("thesis/5.5.3-b-stable")
+    short = {"simulation.t_final": 0.5}
+    ref = cl.simulate(cl.variant(base, short))
+    s = np.array([a.squeeze[0].value for a in base.agents])
+    for extra in ([0.5, -0.3, 0.2], None):
+        if extra is None:   # a pure moment about z: tangential pushes
+            r = np.array([a.attachment for a in base.agents])
+            extra_i = np.cross([0, 0, 1.0], r) * 10.0
+        else:
+            extra_i = np.tile(extra, (3, 1))
+        ov = {f"agents[{i}].squeeze": [{"value": list(s[i] + extra_i[i])}] for i in range(3)}
+        r = cl.simulate(cl.variant(base, {**short, **ov}))
+        assert np.abs(r["f_d"] - ref["f_d"]).max() < 1e-9
+
+
+def test_contact_torque_is_felt_and_cancelled():
+    """(5.14): contact 0.1 m below the quadcopter's centre of mass. Cancelled (M_i = M_bar_i -
+    tau_{i,f}) the run is the one without offset; felt, the attitude tracking is disturbed."""
+    base = cl.variant(cl.load_scenario("thesis/5.5.3-b-stable"), {"simulation.t_final": 10.0})
+    plain = cl.simulate(base)
+    cancelled = cl.simulate(cl.variant(base, {"attitude.contact_offset": [0, 0, -0.1]}))
+    felt = cl.simulate(cl.variant(base, {"attitude.contact_offset": [0, 0, -0.1],
+                                         "attitude.cancel_contact_torque": False}))
+    assert np.abs(cancelled.states - plain.states).max() < 1e-12
+    assert np.abs(cancelled["torque"] - plain["torque"]).max() > 0.01   # it did cancel something
+    # felt, the torque leaves a standing attitude error; cancelled, the error decays
+    err = lambda r: np.abs(r["euler_error"][-1]).max()
+    assert err(felt) > 3 * err(plain)
+
+
+BAD = [
+    ("payload.inertia", {"payload.inertia": [0.0135, -0.01, 0.0135]}, "positive definite"),
+    ("payload.inertia", {"payload.inertia": [0.01, 0.01, 0.05]}, "triangle inequality"),
+    ("payload", {"payload.inertia": None}, "inertia is required"),
+    ("q_v_d", {"control.payload_attitude.q_v_d": [0.8, 0.0, 0.8]}, "> 1"),
+    ("payload.attitude", {"payload.attitude": [1.0, 0.1, 0.0, 0.0]}, "unit quaternion"),
+    ("control.law", {"control.law": "known", "control.K": None}, "law = 'attitude'"),
+    ("attitude.loop", {"attitude.loop": "geometric"}, "'pd' loop"),
+    ("control", {"control.K": None}, "needs K"),
+    ("agents.attachment", {"agents[2].attachment": [0.0, -0.15, 0.0],
+                           "agents[0].attachment": [0.0, 0.15, 0.0],
+                           "agents[1].attachment": [0.0, 0.05, 0.0]}, "collinear"),
+]
+
+
+@pytest.mark.parametrize("field, overrides, text", BAD, ids=[f"{b[0]}: {b[2]}" for b in BAD])
+def test_bad_rigid_payload_input_is_rejected_naming_the_field(field, overrides, text):
+    with pytest.raises(ScenarioError) as e:
+        cl.load_scenario("thesis/5.5.3-a", overrides)
+    msg = str(e.value)
+    assert field in msg and text in msg and "\n" not in msg, msg
+
+
+def test_point_payload_cannot_use_the_attitude_law():
+    with pytest.raises(ScenarioError, match="needs payload.kind = 'rigid'"):
+        cl.load_scenario("thesis/5.5.3-a", {"payload.kind": "point"})
+
+
+def test_collinear_attachments_give_a_one_line_cli_error(tmp_path):
+    """Attachments on one line through the centre (rank(Lambda) = 5): exit 2, no LinAlgError."""
+    f = tmp_path / "line.toml"
+    src = cl.scenario._resolve("thesis/5.5.3-a").read_text()
+    src = src.replace("[0.12990381056766578, -0.075, 0.0]", "[0.0, -0.15, 0.0]").replace(
+        "[-0.12990381056766578, -0.075, 0.0]", "[0.0, 0.05, 0.0]")
+    f.write_text(src)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "cooplift", "run", str(f), "--out", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "LinAlgError" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "agents.attachment" in lines[0] and "collinear" in lines[0]
+    assert not out.exists()
+
+
+def test_extends_merges_tables_and_rejects_cycles(tmp_path):
+    b = cl.load_scenario("thesis/5.5.3-b")
+    a = cl.load_scenario("thesis/5.5.3-a")
+    assert b.control.K == [[1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0]] and b.control.Gamma == a.control.Gamma
+    assert b.payload == a.payload and b.simulation.t_final == 20.0
+    f1, f2 = tmp_path / "a.toml", tmp_path / "b.toml"
+    f1.write_text(f'extends = "{f2}"\n')
+    f2.write_text(f'extends = "{f1}"\n')
+    with pytest.raises(ScenarioError, match="cycle"):
+        cl.load_scenario(f1)
+
+
+def test_figures_5_1_to_5_11_draw(runs, tmp_path):
+    from cooplift.plot import figure, save_figures
+
+    for name, numbers in (("5.5.3-a", ["5.1", "5.2", "5.3", "5.4"]),
+                          ("5.5.3-b-stable", ["5.5", "5.6", "5.7", "5.8", "5.9", "5.10", "5.11"])):
+        assert cl.load_scenario(f"thesis/{name}").figures == numbers
+        paths = save_figures(runs[name], numbers, tmp_path / name)
+        assert all(p.stat().st_size > 10_000 for p in paths)
+    # Fig. 5.5 draws the payload's body x axis in each panel: it turns from x to y
+    fig = figure(runs["5.5.3-b-stable"], "5.5")
+    axes = [ax for ax in fig.axes if ax.name == "3d"]
+    assert len(axes) == 6
+    first, last = (next(line for line in ax.get_lines() if line.get_color() == "red")
+                   for ax in (axes[0], axes[-1]))
+    d0 = np.diff(np.array(first.get_data_3d()), axis=1)[:, 0]
+    d1 = np.diff(np.array(last.get_data_3d()), axis=1)[:, 0]
+    assert abs(d0[0]) > 0.19 and abs(d0[1]) < 1e-3      # along x at t = 0
+    assert abs(d1[1]) > 0.19 and abs(d1[0]) < 1e-3      # along y at 20 s
