@@ -18,7 +18,7 @@ from cooplift import integrate, system
 from cooplift.scenario import build
 from cooplift.trajectory import split_signals
 
-SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3"]
+SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/5.5.3-a"]
 COLD = """
 import time; t0 = time.perf_counter()
 import cooplift as cl
@@ -60,7 +60,7 @@ def main():
                         rtol=1e-10, atol=1e-12)
         scipy_s = time.perf_counter() - t0
         y_ref = sol.y[:, -1]
-        for dt in (0.001, 0.002):
+        for dt in sorted({0.001, 0.002, sc.simulation.dt}):   # and the scenario's own step
             n = int(round(T / dt))
             integrate.rk4(y0, 0.0, dt, 2, 1, p)
             best = np.inf

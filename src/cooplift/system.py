@@ -415,9 +415,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
     if rigid:
         q = (y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3])
         Om = _get3(y, pay + OMEGA_C)
+        Rc = quat_rot(q)
     else:
         q, Om = (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    Rc = quat_rot(q)
+        Rc = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
