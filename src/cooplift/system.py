@@ -56,6 +56,7 @@ TORQUE_NONE, TORQUE_FELT, TORQUE_CANCELLED = 0, 1, 2
 # Agent state offsets
 X, V, MHAT, ATT = 0, 3, 6, 7
 PAYLOAD_STATES = 6
+ZERO3 = (0.0, 0.0, 0.0)
 # Rigid payload: 13 states, quaternion and inertial angular velocity after x_c, x_c'
 RIGID_STATES, Q, OMEGA_C = 13, 6, 10
 
@@ -102,6 +103,7 @@ AGENT_SIGNALS = (
     Signal("Omega_des", "rad/s", 3, "desired body rate Omega_i^d (2.29); geometric loop only"),
     Signal("squeeze", "N", 9, "squeeze setpoint and its two time derivatives (rows of 3)"),
     Signal("f_rate", "N/s", 3, "contact-force rate f_i' (rigid payload)"),
+    Signal("f_d_accel", "N/s^2", 3, "second time derivative of the setpoint f_i^d (5.21)"),
     Signal("z_tilde", "m", 3, "deformation error z_i^d - z_i, z_i^d = z(f_i^d) (5.4.1)"),
     Signal("xi_f", "m/s", 3, "xi_i = x_i' - v^d - Gamma_i (f_i^d - f_i) (5.18)"),
 )
@@ -165,7 +167,7 @@ S_R, S_RD, S_RD1, S_RD2, S_OMD = (
     AGENT_OFFSET[k] for k in ("R", "R_des", "R_des_rate", "R_des_accel", "Omega_des"))
 G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("t_ref", "v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
-S_F1, S_ZT, S_XIF = (AGENT_OFFSET[k] for k in ("f_rate", "z_tilde", "xi_f"))
+S_F1, S_FD2, S_ZT, S_XIF = (AGENT_OFFSET[k] for k in ("f_rate", "f_d_accel", "z_tilde", "xi_f"))
 G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
     TEAM_OFFSET[k] for k in ("q", "q_v_e", "Omega_c", "Omega_c_rate", "xi_c"))
 
@@ -327,23 +329,22 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
 def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
     """Rigid payload (5.1)-(5.9) and the team part of the Ch. 5 setpoints (5.15)-(5.21).
 
-    Reads the contact deformations and forces already in ``sig``; writes each contact-force
-    rate f_i' = Hess P(z_i) z_i' with z_i' = x_i' - a_i' (5.6), and the derivatives of q
-    (5.3)-(5.4) and Omega_c (corrected (5.9)). Returns the payload acceleration (5.8),
-    Omega_c', the body rate w = R_c^T Omega_c and w', and the (c, omega) coefficients of the
-    setpoints and their two rates (``payload_attitude.setpoint_terms``).
+    Reads the contact deformations and forces already in ``sig``; writes into ``sig`` each
+    contact-force rate f_i' = Hess P(z_i) z_i' with z_i' = x_i' - a_i' (5.6), each setpoint
+    f_i^d with its exact first and second rates, the payload acceleration (5.8) and Omega_c'
+    (the agents read them there: kept out of registers, they do not slow the point-mass path),
+    and into ``dydt`` the derivatives of q (5.3)-(5.4) and Omega_c (corrected (5.9)).
     """
     n, na, pay, A, B = p.n, p.na, p.n * p.na, p.agent, p.rigid
-    zero = (0.0, 0.0, 0.0)
-    tau, tau1 = zero, zero
-    sF, st, sF1, st1, sF2, st2 = zero, zero, zero, zero, zero, zero
+    tau, tau1 = ZERO3, ZERO3
+    sF, st, sF1, st1, sF2, st2 = ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, ZERO3
     for i in range(n):
         b, o = i * na, i * NS_AGENT
         r_b = _at3(A, i, P_R)
         rho = v3.mv(Rc, r_b)
         z, f = _get3(sig, o + S_Z), _get3(sig, o + S_F)
         z1 = v3.sub(v3.sub(_get3(y, b + V), v_c), v3.cross(Om, rho))
-        f1 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], z, z1, zero)[0]
+        f1 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], z, z1, ZERO3)[0]
         _put3(sig, o + S_F1, f1)
         # Moment on the payload and its rate, d/dt (R_c r_i) = Omega_c x R_c r_i.
         tau = v3.add(tau, v3.cross(rho, f))
@@ -359,36 +360,48 @@ def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
     q_d = (B[0, B_QD], B[0, B_QD + 1], B[0, B_QD + 2], B[0, B_QD + 3])
     q_e, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
         q, q_d, _mat3(B, 0, B_RD), Om, Om1, Om2, p.M_c, p.g, B[0, B_KOM], B[0, B_KQ])
+    r_bar = _at3(B, 0, B_RBAR)
     c0, o0, c1, o1, c2, o2 = setpoint_terms(Rc, Om, h_F, h_t, w_F, w_t, w1_F, w1_t, (sF, st),
-                                            (sF1, st1), (sF2, st2), _at3(B, 0, B_RBAR),
-                                            _mat3(B, 0, B_G0I), n)
+                                            (sF1, st1), (sF2, st2), r_bar, _mat3(B, 0, B_G0I), n)
+    for i in range(n):
+        o = i * NS_AGENT
+        s, s1, s2 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3), _get3(sig, o + S_SQ + 6)
+        f_d, f_d1, f_d2 = agent_setpoint(Rc, w, w1, v3.sub(_at3(A, i, P_R), r_bar), s, s1, s2,
+                                         c0, o0, c1, o1, c2, o2)
+        _put3(sig, o + S_FD, f_d)
+        _put3(sig, o + S_FD1, f_d1)
+        _put3(sig, o + S_FD2, f_d2)
     dq = quat_rate(q, Om)
     for j in range(4):
         dydt[pay + Q + j] = dq[j]
     _put3(dydt, pay + OMEGA_C, Om1)
+    tb = n * NS_AGENT
+    _put3(sig, tb + G_AC, a_c)
+    _put3(sig, tb + G_OMC1, Om1)
     if log:
-        tb = n * NS_AGENT
         for j in range(4):
             sig[tb + G_Q + j] = q[j]
         _put3(sig, tb + G_QVE, (q_e[1], q_e[2], q_e[3]))
         _put3(sig, tb + G_OMC, Om)
-        _put3(sig, tb + G_OMC1, Om1)
         _put3(sig, tb + G_XIC, v3.sub(v_c, v_d))
-    return a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _attitude_command_rate(p, i, sig, v, a, v_c, a_c, Om, Om1, Rc, v_d1, K, Gamma, f_d1, f_d2):
+def _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1):
     """F_i' of the Ch. 5 law (5.19), for the exact desired-angle rates of the PD loop: needs
     f_i'' from z_i'' = x_i'' - a_i'', a_i'' = x_c'' + Omega_c' x rho + Omega_c x (Omega_c x rho),
-    rho = R_c r_i."""
-    A = p.agent
+    rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero)."""
+    A, pay, tb, o = p.agent, p.n * p.na, p.n * NS_AGENT, i * NS_AGENT
+    v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
+    Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
+    a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
+    f_d2 = _get3(sig, o + S_FD2) if p.fd_rate == FD_RATE_EXACT else ZERO3
     rho = v3.mv(Rc, _at3(A, i, P_R))
     z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
     z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
-    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
-                                 _get3(sig, i * NS_AGENT + S_Z), z1, z2)
-    return attitude_force_rate(K, Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
+    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z),
+                                 z1, z2)
+    return attitude_force_rate(_mat3(A, i, P_KF), Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -440,12 +453,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
             dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, y[b + V + 2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
 
-    zero = (0.0, 0.0, 0.0)
-    a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2 = (zero, zero, zero, zero, zero, zero, zero, zero,
-                                               zero, zero)
     if rigid:
-        a_c, Om1, w, w1, c0, o0, c1, o1, c2, o2 = _rigid_payload(
-            y, p, sig, dydt, log, v_c, q, Om, Rc, (fs0, fs1, fs2), v_d)
+        _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, (fs0, fs1, fs2), v_d)
 
     for i in range(n):
         b, o = i * na, i * NS_AGENT
@@ -463,14 +472,11 @@ def evaluate(t, y, p, dydt, sig, status, log):
         m, psi_des = A[i, P_M], A[i, P_PSI]
         Gamma = _mat3(A, i, P_GAMMA)
         F = commanded_force(Gamma, v, v_d, f_d, m, g)
-        f_d2, xi_f = zero, zero
         if p.law == LAW_ATTITUDE:   # setpoints (5.21) from the payload state, force law (5.19)
-            d = v3.sub(_at3(A, i, P_R), _at3(p.rigid, 0, B_RBAR))
-            f_d, f_d1, f_d2 = agent_setpoint(Rc, w, w1, d, sq, sq1, sq2, c0, o0, c1, o1, c2, o2)
-            if p.fd_rate != FD_RATE_EXACT:   # the shortcut f^d' = 0 of 5.5.3 in u_i'
-                f_d2 = zero
-            F, xi_f = attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f, _get3(sig, o + S_F1),
-                                     f_d, f_d1 if p.fd_rate == FD_RATE_EXACT else zero, m, g)
+            f_d, f_d1 = _get3(sig, o + S_FD), _get3(sig, o + S_FD1)
+            # f^d' = 0 in u_i' is the shortcut at the end of 5.5.3
+            F = attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f, _get3(sig, o + S_F1), f_d,
+                               f_d1 if p.fd_rate == FD_RATE_EXACT else ZERO3, m, g)[0]
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
@@ -505,8 +511,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             if p.law == LAW_ATTITUDE:
-                F1 = _attitude_command_rate(p, i, sig, v, a, v_c, a_c, Om, Om1, Rc, v_d1,
-                                            _mat3(A, i, P_KF), Gamma, f_d1, f_d2)
+                F1 = _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1)
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
@@ -561,10 +566,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
             if p.law == LAW_ATTITUDE:
                 z_d = contact.deformation(p.contact_kind, A[i, P_CB], A[i, P_CP], f_d)
                 _put3(sig, o + S_ZT, v3.sub(z_d, _get3(sig, o + S_Z)))
-                _put3(sig, o + S_XIF, xi_f)
+                _put3(sig, o + S_XIF, attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f,
+                                                     f, f_d, f_d, m, g)[1])
 
-    if not rigid:
-        a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
+    a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
