@@ -340,7 +340,7 @@ def attitude_force_rate(K, Gamma, a, v_d1, f1, f2, f_d1, f_d2, m):
 def velocity_errors(x_dot, v_d, f, f_d, Gamma):
     """``xi_i = x_i' - v^d - Gamma_i u_i`` with ``u_i = f_i^d - f_i`` (5.17)-(5.18), (N, 3), m/s."""
     xi = np.empty(x_dot.shape)
-    for i in range(x_dot.shape[0]):
+    for i in range(x_dot.shape[0]):   # xi does not depend on K, m or the rates
         xi[i] = np.array(attitude_force(Gamma[i], Gamma[i], x_dot[i], v_d, f[i], f[i], f_d[i],
                                         f_d[i], 0.0, 0.0)[1])
     return xi
