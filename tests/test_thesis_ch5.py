@@ -13,7 +13,8 @@ import sys
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from test_payload_attitude import closed_loop_rhs, make_args
+from test_payload_attitude import (R3, R5, S3, S5, TIMES, axis_angle, closed_loop_rhs,
+                                   make_args, trajectory)
 
 import cooplift as cl
 from cooplift import integrate, system
@@ -87,18 +88,41 @@ def test_b_stable_converges_faster_than_a(runs, mode):
 
 
 def test_setpoint_rates_match_finite_differences_along_a_run():
-    """The logged f^d' (exact derivative of (5.21)), Omega_c' and f' against central differences
-    of f^d, Omega_c and f along a compiled 5.5.3-b-stable run (1 ms output)."""
+    """The logged f^d' (exact derivative of (5.21)), f^d'' (for the PD loop's F_i'), Omega_c'
+    and f' against central differences of f^d, f^d', Omega_c and f along a compiled
+    5.5.3-b-stable run (0.5 ms output)."""
     sc = cl.variant(cl.load_scenario("thesis/5.5.3-b-stable"),
                     {"simulation.t_final": 3.0, "simulation.dt": 0.0005,
                      "simulation.output_dt": 0.0005})
     r = cl.simulate(sc)
     h = r.t[1] - r.t[0]
-    for value, rate in (("f_d", "f_d_rate"), ("Omega_c", "Omega_c_rate"), ("f", "f_rate")):
+    for value, rate in (("f_d", "f_d_rate"), ("f_d_rate", "f_d_accel"), ("Omega_c", "Omega_c_rate"),
+                        ("f", "f_rate")):
         fd = (r[value][2:] - r[value][:-2]) / (2 * h)
         exact = r[rate][1:-1]
         assert np.abs(fd - exact).max() < 1e-3 * np.abs(exact).max(), value
         assert np.abs(exact).max() > 0.1   # the run is far from equilibrium
+
+
+@pytest.mark.parametrize("r, s", [(R3, S3), (R5, S5)])
+def test_setpoint_second_rate_matches_finite_differences(r, s):
+    """f^d'' of setpoint_derivatives against central differences of the exact f^d' along the
+    tumbling synthetic trajectory (Omega_c'' by central differences of its exact Omega_c')."""
+    from cooplift.control.payload_attitude import setpoint_derivatives
+
+    q_d = axis_angle([1, -2, 3], 2.0)
+    h = 1e-5
+    for t in TIMES:
+        q, Om, Om1, _, _ = trajectory(t)
+        Om2 = (trajectory(t + h)[2] - trajectory(t - h)[2]) / (2 * h)
+        rate = []
+        for e in (h, -h):
+            qe, Ome, Om1e, _, _ = trajectory(t + e)
+            rate.append(setpoint_derivatives(qe, q_d, Ome, Om1e, np.zeros(3), r, s, 1.5, 9.81,
+                                             1.0, 2.0)[1])
+        fd = (rate[0] - rate[1]) / (2 * h)
+        exact = setpoint_derivatives(q, q_d, Om, Om1, Om2, r, s, 1.5, 9.81, 1.0, 2.0)[2]
+        assert np.abs(exact - fd).max() < 1e-6 * np.abs(fd).max()
 
 
 def _compiled_vs_reference(gains, rate_mode, T=3.0):
