@@ -13,15 +13,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 
+from ..geometry import quat_to_R  # noqa: E402
+
 #: Figures drawn as 3D snapshots, which ``--animate`` also renders as a GIF.
 ANIMATED = ("4.16", "5.5", "6.7")
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 
 
 def _payload_rotation(traj, k):
-    """The payload's attitude at row k: R_c if the run logs it (rigid payload), else I."""
-    if "R_c" in traj.signals:
-        return np.asarray(traj["R_c"][k]).reshape(3, 3)
+    """The payload's attitude at row k: from its quaternion for a rigid payload (Ch. 5), else I."""
+    if traj.meta["scenario"]["payload"].get("kind") == "rigid":
+        return quat_to_R(traj["q_c"][k])
     return np.eye(3)
 
 
