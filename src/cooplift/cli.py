@@ -95,6 +95,7 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
         _fail(f"--jobs: must be at least 1, got {jobs}")
     jobs = min(jobs, len(names))
     formats = ("png", "pdf") if pdf else ("png",)
+    width = max(map(len, names))
     with _progress() as bar:
         overall = bar.add_task(f"reproduce ({jobs} jobs)", total=len(names), info="")
         current = {}
@@ -109,7 +110,7 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
                 bar.remove_task(current.pop(o.name))
             claims = o.summary["claims"]
             ok = sum(c["status"] != "fail" for c in claims)
-            bar.console.print(f"{o.name:16s} {o.summary['timing']['simulated_s']:6.1f} s "
+            bar.console.print(f"{o.name:{width}s} {o.summary['timing']['simulated_s']:6.1f} s "
                               f"simulated {o.wall_s:7.2f} s wall  claims {ok}/{len(claims)}"
                               + ("" if o.summary["status"]["ok"] else
                                  f"  ({o.summary['status']['message']})"),
