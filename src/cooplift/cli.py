@@ -140,3 +140,57 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
     if failed:
         raise typer.Exit(1)
 
+
+
+@app.command()
+def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/sweeps.md"),
+          out_dir: Path = typer.Option(..., "--out", help="directory for the results"),
+          scheduler: Optional[str] = typer.Option(
+              None, "--scheduler", help="Dask scheduler, e.g. tcp://host:8786 (default: run "
+              "here on all cores)"),
+          resume: bool = typer.Option(False, "--resume", help="continue a sweep in --out, "
+                                      "skipping its finished batches"),
+          batch_size: Optional[int] = typer.Option(None, "--batch-size",
+                                                   help="runs per batch (default: the spec's)")):
+    """Run a parameter sweep or Monte Carlo study: runs.parquet (one row per run), one file
+    per finished batch under batches/, summary plots under plots/.
+
+    Exit code 0 when every run completed, 1 when some failed (their rows say why), 2 for bad
+    input, 130 when interrupted (finished batches are kept: continue with --resume)."""
+    from rich.progress import MofNCompleteColumn, TimeRemainingColumn
+
+    from .plot.sweep import save_summary_plots
+    from .sweep import SweepError, load_spec, run_sweep
+
+    try:
+        plan = load_spec(spec, batch_size)
+    except SweepError as e:
+        _fail(str(e))
+    t0 = time.perf_counter()
+    start = {}
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TextColumn("runs  {task.fields[rate]}"), TimeElapsedColumn(),
+                  TimeRemainingColumn(), console=err, transient=True) as bar:
+        task = bar.add_task(plan.spec.name, total=plan.n_runs, rate="")
+
+        def progress(done):
+            start.setdefault("done", done)
+            new, wall = done - start["done"], time.perf_counter() - t0
+            bar.update(task, completed=done, rate=f"{new / wall:.1f}/s" if new else "")
+
+        try:
+            table = run_sweep(plan, out_dir, scheduler, resume, progress)
+        except SweepError as e:
+            _fail(str(e))
+        except KeyboardInterrupt:
+            _fail(f"interrupted; the finished batches are in {out_dir / 'batches'}: continue "
+                  f"with --resume", 130)
+        except OSError as e:   # scheduler unreachable
+            _fail(f"--scheduler {scheduler}: {e}")
+    save_summary_plots(table, plan, out_dir / "plots")
+    ok = table.column("ok").to_numpy(zero_copy_only=False)
+    wall = time.perf_counter() - t0
+    out.print(f"{plan.spec.name}: {table.num_rows} runs ({int(ok.sum())} completed) in "
+              f"{wall:.1f} s -> {out_dir / 'runs.parquet'}", markup=False, highlight=False)
+    if not ok.all():
+        _fail(f"{int((~ok).sum())} runs failed; see status_message in runs.parquet", 1)

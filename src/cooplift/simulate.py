@@ -61,7 +61,7 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     """
     p, y0 = build(sc)
     sim = sc.simulation
-    n_out = int(round(sim.t_final / sim.output_dt)) + 1
+    n_out, _ = output_grid(sim)
     t0 = time.perf_counter()
     _warm(p, y0, sim.method)                    # compile, or load from the on-disk cache
     compile_s = time.perf_counter() - t0
@@ -96,10 +96,21 @@ def _warm(p, y0, method):
     integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)
 
 
+def output_grid(sim) -> tuple[int, int]:
+    """Number of output rows of a run and RK4 steps per output interval."""
+    return int(round(sim.t_final / sim.output_dt)) + 1, int(round(sim.output_dt / sim.dt))
+
+
+def chunk_edges(n_out: int) -> np.ndarray:
+    """Output rows at which a run is split into compiled chunks (the batch engine splits the
+    same way, so that its runs are bitwise those of :func:`simulate`)."""
+    return np.unique(np.linspace(0, n_out - 1, min(N_CHUNKS, n_out - 1) + 1).astype(int))
+
+
 def _integrate(p, y0, sim, n_out, progress):
     """Integrate in chunks of output rows so progress can be shown and Ctrl-C is prompt."""
-    stride = int(round(sim.output_dt / sim.dt))
-    edges = np.unique(np.linspace(0, n_out - 1, min(N_CHUNKS, n_out - 1) + 1).astype(int))
+    _, stride = output_grid(sim)
+    edges = chunk_edges(n_out)
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
     T[0], Y[0] = 0.0, y0
