@@ -117,10 +117,12 @@ def quantity(q, s, p):
 
 
 @njit(cache=True, error_model="numpy")
-def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, coarse):
+def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, coarse_t,
+            coarse):
     """One variant: RK4 in the chunks ``edges`` of :func:`simulate.simulate`, metrics of
     ``table`` (rows [quantity, reduction, band]) into ``metrics``, last valid state into
-    ``final``, every ``every``-th output row into ``coarse``. Returns the status."""
+    ``final``, every ``every``-th output time and state into ``coarse_t``, ``coarse``.
+    Returns the status."""
     n_out = edges[-1] + 1
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
@@ -139,6 +141,7 @@ def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, c
     final[:] = Y[rows - 1]
     if every > 0:
         for k in range(0, rows, every):
+            coarse_t[k // every] = T[k]
             coarse[k // every] = Y[k]
     if status[0] != OK:
         metrics[:] = np.nan   # a failed run has no metrics, only its status
@@ -168,11 +171,11 @@ def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, c
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 def _run_group(params, y0s, edges, dts, output_dts, strides, table, metrics, status, finals,
-               every, coarse):
+               every, coarse_t, coarse):
     for j in prange(len(params)):
         b = np.int64(j)   # typed lists index by signed integers
         status[b] = run_one(params[b], y0s[b], edges[b], dts[b], output_dts[b], strides[b],
-                            table, metrics[b], finals[b], every, coarse[b])
+                            table, metrics[b], finals[b], every, coarse_t[b], coarse[b])
 
 
 # numba's default (workqueue) threading layer must not be entered by two threads at once,
@@ -208,8 +211,7 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
     out = BatchResult(metrics=np.full((B, len(metrics)), np.nan), status=np.zeros((B, 4)),
                       final=[np.empty(y0.size) for _, y0 in built], n_agents=[p.n for p in params])
     if every > 0:
-        out.t = [np.arange(0, n, every) * sc.simulation.output_dt
-                 for (n, _), sc in zip(grids, scenarios)]
+        out.t = [np.full(-(-n // every), np.nan) for n, _ in grids]
         out.states = [np.full((t.size, y0.size), np.nan) for t, (_, y0) in zip(out.t, built)]
     groups: dict = {}
     for b, p in enumerate(params):
@@ -227,6 +229,7 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
                            np.array([scenarios[b].simulation.output_dt for b in idx]),
                            np.array([grids[b][1] for b in idx]), table, m, st,
                            List(out.final[b] for b in idx), every,
+                           List(out.t[b] if every > 0 else np.empty(0) for b in idx),
                            List(out.states[b] if every > 0 else np.empty((0, built[b][1].size))
                                 for b in idx))
                 out.metrics[idx], out.status[idx] = m, st
