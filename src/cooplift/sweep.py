@@ -411,7 +411,10 @@ def _local(payload, todo):
 
 
 def _dask(payload, todo, address):
-    from dask.distributed import Client, as_completed  # noqa: PLC0415 (optional at import)
+    try:
+        from dask.distributed import Client, as_completed  # noqa: PLC0415 (optional)
+    except ImportError:
+        raise SweepError("--scheduler needs dask.distributed: pip install 'cooplift[dask]'") from None
 
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=float).encode())
     with Client(address, timeout="30s") as client:
@@ -420,4 +423,10 @@ def _dask(payload, todo, address):
                                  key=f"cooplift-batch-{digest.hexdigest()[:16]}-{b}"): b
                    for b in todo}
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            try:
+                table = fut.result()
+            except Exception as e:   # e.g. KilledWorker: the task took down workers 3 times
+                raise SweepError(f"--scheduler: batch {futures[fut]} failed on the cluster "
+                                 f"({type(e).__name__}: {e}); the finished batches are kept "
+                                 f"(--resume)") from None
+            yield futures[fut], table

@@ -55,14 +55,22 @@ def heatmap(table, plan, m, path: Path) -> Path:
         grid = (total / count).reshape(shape)
     fig, ax = plt.subplots(figsize=(6, 4.5))
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
+    # cells without a finite value: never within the band (inf) or failed runs (NaN)
+    infinite = np.zeros(np.prod(shape), dtype=bool)
+    infinite[cell[np.isinf(x)]] = True
+    for i, j in zip(*np.nonzero(~np.isfinite(grid))):
+        ax.text(j, i, "inf" if infinite.reshape(shape)[i, j] else "failed", ha="center",
+                va="center", fontsize=8, color="0.3")
     fmt = lambda v: f"{v:.3g}" if isinstance(v, (int, float)) else str(v)  # noqa: E731
     ax.set_yticks(range(shape[0]), [fmt(v) for v in p1.values])
     ax.set_xticks(range(shape[1]), [fmt(v) for v in p2.values], rotation=45)
     ax.set_ylabel(p1.column)
     ax.set_xlabel(p2.column)
     fig.colorbar(im, ax=ax, label=_label(m))
-    ax.set_title(f"{m.name}" + (f", mean of {plan.spec.samples} runs" if plan.spec.samples > 1
-                                else ""), fontsize=9)
+    what = (f"first time {m.quantity} stays within {m.band:g}" if m.reduce == "settle"
+            else f"{m.reduce} {m.quantity}")
+    ax.set_title(f"{plan.spec.name}: {what}" + (f", mean of {plan.spec.samples} runs"
+                                                if plan.spec.samples > 1 else ""), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
 

@@ -1,0 +1,116 @@
+"""A 10,000-run Monte Carlo of thesis/4.2.5 (sweeps/monte-carlo.toml: 20 s each, masses,
+gains and initial estimates drawn at random) through the sweep engine on this machine.
+
+Prints the throughput in simulated scenario-seconds per wall second, the ratio against the
+same runs one by one through the single-run API (cl.simulate, on a sample of them), and the
+accuracy: the worst final-state error (max over state components, SI units) of a sample of
+runs, the extremes of every drawn parameter included, against scipy DOP853 at rtol 1e-10,
+also for other RK4 steps (--compare-dt). Run: python benchmarks/bench_sweep.py [--runs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+import numba
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import cooplift as cl
+from cooplift import integrate
+from cooplift.batch import simulate_batch
+from cooplift.scenario import apply_overrides, build
+from cooplift.sweep import Plan, load_spec, run_sweep
+
+SPEC = Path(__file__).resolve().parent.parent / "sweeps" / "monte-carlo.toml"
+
+
+def plan_with(plan: Plan, runs: int, overrides: dict) -> Plan:
+    spec = plan.spec.model_copy(update={"samples": runs})
+    return Plan(spec, apply_overrides(plan.base_doc, overrides), plan.batch_size)
+
+
+def reference(args):
+    """Final state of run r by scipy DOP853 (rtol 1e-10, atol 1e-12) on the compiled RHS."""
+    payload, r = args
+    plan = Plan.from_payload(payload)
+    sc = plan.scenario(*plan.draws(r))
+    p, y0 = build(sc)
+    T = sc.simulation.t_final
+    sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, T), y0, method="DOP853",
+                    rtol=1e-10, atol=1e-12)
+    return sol.y[:, -1]
+
+
+def sample_runs(table, plan: Plan, size: int, rng) -> list[int]:
+    """The runs with the smallest and largest value of every drawn parameter, then random
+    runs up to ``size``."""
+    runs = set()
+    for p in plan.spec.parameters:
+        x = table.column(p.column).to_numpy()
+        runs |= {int(np.argmin(x)), int(np.argmax(x))}
+    rest = [r for r in rng.permutation(plan.n_runs) if r not in runs]
+    return sorted(runs | set(int(r) for r in rest[:max(0, size - len(runs))]))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=10_000)
+    ap.add_argument("--single", type=int, default=100, help="runs timed one by one")
+    ap.add_argument("--sample", type=int, default=24, help="runs checked against DOP853")
+    ap.add_argument("--compare-dt", default="0.002,0.005", help="other RK4 steps to check")
+    ap.add_argument("--t-final", type=float, default=None)
+    args = ap.parse_args()
+
+    base = load_spec(SPEC)
+    ov = {} if args.t_final is None else {"simulation.t_final": args.t_final}
+    plan = plan_with(base, args.runs, ov)
+    sim = plan.scenario(*plan.draws(0)).simulation
+    run_sweep(plan_with(base, 2, ov), Path(tempfile.mkdtemp()))   # compile or load the cache
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        table = run_sweep(plan, Path(tmp))
+        wall = time.perf_counter() - t0
+    ok = int(np.sum(table.column("ok").to_numpy(zero_copy_only=False)))
+    rate = args.runs * sim.t_final / wall
+
+    t0 = time.perf_counter()
+    for r in range(args.single):
+        cl.simulate(plan.scenario(*plan.draws(r)))
+    single = args.single * sim.t_final / (time.perf_counter() - t0)
+
+    runs = sample_runs(table, plan, args.sample, np.random.default_rng(0))
+    with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
+        refs = list(pool.map(reference, [(plan.payload(), r) for r in runs]))
+    steps = [sim.dt] + [float(s) for s in args.compare_dt.split(",") if s]
+    worst = {}
+    for dt in steps:
+        # the output interval must be a whole number of steps; metrics are not compared here
+        step_plan = plan if dt == sim.dt else plan_with(
+            base, args.runs, {**ov, "simulation.dt": dt, "simulation.output_dt": sim.t_final / 100})
+        res = simulate_batch([step_plan.scenario(*step_plan.draws(r)) for r in runs], [])
+        errs = [np.abs(y - ref).max() for y, ref in zip(res.final, refs)]
+        worst[dt] = (max(errs), runs[int(np.argmax(errs))], float(np.median(errs)))
+
+    print(f"Monte Carlo of thesis/4.2.5: {args.runs} runs of {sim.t_final:g} s, RK4 dt = "
+          f"{sim.dt * 1e3:g} ms, metrics every {sim.output_dt * 1e3:g} ms, batch "
+          f"{plan.batch_size}, {numba.get_num_threads()} threads ({numba.threading_layer()})")
+    print(f"| runs completed | wall (s) | scenario-s per wall-s | single-run API (scenario-s/s) "
+          f"| ratio |")
+    print(f"|---|---|---|---|---|")
+    print(f"| {ok}/{args.runs} | {wall:.1f} | {rate:.0f} | {single:.0f} | {rate / single:.1f} |")
+    print(f"\nAccuracy, {len(runs)} runs (extremes of each drawn parameter + random) against "
+          f"scipy DOP853 rtol 1e-10, final state, max abs over components:")
+    print("| RK4 dt (ms) | worst error | worst run | median error |")
+    print("|---|---|---|---|")
+    for dt, (w, r, med) in worst.items():
+        print(f"| {dt * 1e3:g} | {w:.2e} | {r} | {med:.2e} |")
+
+
+if __name__ == "__main__":
+    main()
