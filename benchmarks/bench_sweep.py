@@ -11,6 +11,8 @@ also for other RK4 steps (--compare-dt). Run: python benchmarks/bench_sweep.py [
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -58,6 +60,12 @@ def sample_runs(table, plan: Plan, size: int, rng) -> list[int]:
     return sorted(runs | set(int(r) for r in rest[:max(0, size - len(runs))]))
 
 
+def cpu_seconds() -> float:
+    """User + system CPU time of this process, all its threads."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10_000)
@@ -66,6 +74,7 @@ def main():
     ap.add_argument("--compare-dt", default="0.002,0.005", help="other RK4 steps to check")
     ap.add_argument("--t-final", type=float, default=None)
     args = ap.parse_args()
+    load = os.getloadavg()[0]   # other jobs on the machine
 
     base = load_spec(SPEC)
     ov = {} if args.t_final is None else {"simulation.t_final": args.t_final}
@@ -73,16 +82,29 @@ def main():
     sim = plan.scenario(*plan.draws(0)).simulation
     run_sweep(plan_with(base, 2, ov), Path(tempfile.mkdtemp()))   # compile or load the cache
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_seconds()
         table = run_sweep(plan, Path(tmp))
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, cpu_seconds() - c0
     ok = int(np.sum(table.column("ok").to_numpy(zero_copy_only=False)))
     rate = args.runs * sim.t_final / wall
+    print(f"Monte Carlo of thesis/4.2.5: {args.runs} runs of {sim.t_final:g} s, RK4 dt = "
+          f"{sim.dt * 1e3:g} ms, metrics every {sim.output_dt * 1e3:g} ms, batch "
+          f"{plan.batch_size}, {numba.get_num_threads()} threads ({numba.threading_layer()})")
+    print(f"{ok}/{args.runs} completed in {wall:.1f} s wall, {cpu:.1f} s CPU: {rate:.0f} "
+          f"scenario-s per wall-s, {args.runs * sim.t_final / cpu:.0f} per CPU-s "
+          f"(load average before: {load:.2f})", flush=True)
 
     t0 = time.perf_counter()
     for r in range(args.single):
         cl.simulate(plan.scenario(*plan.draws(r)))
     single = args.single * sim.t_final / (time.perf_counter() - t0)
+    print("| runs completed | wall (s) | scenario-s per wall-s | single-run API (scenario-s/s) "
+          "| ratio |")
+    print("|---|---|---|---|---|")
+    print(f"| {ok}/{args.runs} | {wall:.1f} | {rate:.0f} | {single:.0f} | {rate / single:.1f} |",
+          flush=True)
+    if args.sample == 0:
+        return
 
     runs = sample_runs(table, plan, args.sample, np.random.default_rng(0))
     with ProcessPoolExecutor(2, mp_context=get_context("spawn")) as pool:
@@ -97,13 +119,6 @@ def main():
         errs = [np.abs(y - ref).max() for y, ref in zip(res.final, refs)]
         worst[dt] = (max(errs), runs[int(np.argmax(errs))], float(np.median(errs)))
 
-    print(f"Monte Carlo of thesis/4.2.5: {args.runs} runs of {sim.t_final:g} s, RK4 dt = "
-          f"{sim.dt * 1e3:g} ms, metrics every {sim.output_dt * 1e3:g} ms, batch "
-          f"{plan.batch_size}, {numba.get_num_threads()} threads ({numba.threading_layer()})")
-    print(f"| runs completed | wall (s) | scenario-s per wall-s | single-run API (scenario-s/s) "
-          f"| ratio |")
-    print(f"|---|---|---|---|---|")
-    print(f"| {ok}/{args.runs} | {wall:.1f} | {rate:.0f} | {single:.0f} | {rate / single:.1f} |")
     print(f"\nAccuracy, {len(runs)} runs (extremes of each drawn parameter + random) against "
           f"scipy DOP853 rtol 1e-10, final state, max abs over components:")
     print("| RK4 dt (ms) | worst error | worst run | median error |")

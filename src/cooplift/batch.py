@@ -92,8 +92,9 @@ def quantity(q, s, p):
     n = p.n
     tb = n * NS_AGENT
     if q == Q_PAYLOAD_VELOCITY:
-        return np.sqrt((s[tb + G_VC] - s[tb + G_VD]) ** 2 + (s[tb + G_VC + 1] - s[tb + G_VD + 1]) ** 2
-                       + (s[tb + G_VC + 2] - s[tb + G_VD + 2]) ** 2)
+        e = (s[tb + G_VC] - s[tb + G_VD], s[tb + G_VC + 1] - s[tb + G_VD + 1],
+             s[tb + G_VC + 2] - s[tb + G_VD + 2])
+        return np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
     if q == Q_ESTIMATE_SUM:
         total = 0.0
         for i in range(n):
@@ -219,6 +220,9 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
     with _LOCK:
         old = numba.get_num_threads()
         numba.set_num_threads(threads or numba.config.NUMBA_NUM_THREADS)
+        # one run at a time per thread: a thread slowed by another process does not hold
+        # up a whole share of the batch
+        old_chunk = numba.set_parallel_chunksize(1)
         try:
             for idx in groups.values():
                 m = np.empty((len(idx), len(metrics)))
@@ -235,4 +239,5 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
                 out.metrics[idx], out.status[idx] = m, st
         finally:
             numba.set_num_threads(old)
+            numba.set_parallel_chunksize(old_chunk)
     return out

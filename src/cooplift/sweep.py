@@ -16,6 +16,8 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Literal, Optional, Union
 
@@ -325,7 +327,7 @@ def run_batch(payload: dict, b: int, threads: Optional[int] = None) -> pa.Table:
         res = simulate_batch(scenarios, [m.metric() for m in spec.metrics], threads=threads)
         for k, slot in enumerate(slots):
             rep = res.report(k)
-            rows[slot].update({m.name: float(res.metrics[k, j]) for j, m in enumerate(spec.metrics)})
+            rows[slot].update({m.name: float(x) for m, x in zip(spec.metrics, res.metrics[k])})
             rows[slot].update(ok=rep["ok"], status_code=rep["code"],
                               status_time=rep.get("time", float("nan")),
                               status_message=rep["message"])
@@ -381,8 +383,8 @@ class Output:
         table = pa.concat_tables(parts).sort_by("run")
         runs = table.column("run").to_numpy()
         if not np.array_equal(runs, np.arange(self.plan.n_runs)):
-            raise SweepError(f"{self.batches}: batch files do not hold runs 0..{self.plan.n_runs - 1}"
-                             f" exactly once")
+            raise SweepError(f"{self.batches}: batch files do not hold runs "
+                             f"0..{self.plan.n_runs - 1} exactly once")
         _write(table, self.table)
         return table
 
@@ -397,24 +399,42 @@ def run_sweep(plan: Plan, out_dir: Path, scheduler: Optional[str] = None, resume
     if progress:
         progress(done)
     payload = plan.payload()
-    for b, table in (_dask(payload, todo, scheduler) if scheduler else _local(payload, todo)):
-        _write(table, out.batch_file(b))
-        done += table.num_rows
-        if progress:
-            progress(done)
+    results = _dask(payload, todo, scheduler) if scheduler else _local(payload, todo)
+    try:
+        for b, table in results:
+            _write(table, out.batch_file(b))
+            done += table.num_rows
+            if progress:
+                progress(done)
+    finally:   # on Ctrl-C too: stop the executor now
+        results.close()
     return out.assemble()
 
 
 def _local(payload, todo):
-    for b in todo:   # one batch at a time, parallel over its runs on every core
-        yield b, run_batch(payload, b)
+    """Batches in order, two in flight: while one is in its compiled call (every core, GIL
+    released), the next one's variants are validated and assembled."""
+    pool = ThreadPoolExecutor(2)
+    pending = deque()
+    try:
+        for b in todo:
+            pending.append((b, pool.submit(run_batch, payload, b)))
+            if len(pending) == 2:
+                b0, fut = pending.popleft()
+                yield b0, fut.result()
+        while pending:
+            b0, fut = pending.popleft()
+            yield b0, fut.result()
+    finally:   # interrupted: do not start the batches still queued
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _dask(payload, todo, address):
     try:
         from dask.distributed import Client, as_completed  # noqa: PLC0415 (optional)
     except ImportError:
-        raise SweepError("--scheduler needs dask.distributed: pip install 'cooplift[dask]'") from None
+        raise SweepError("--scheduler needs dask.distributed: "
+                         "pip install 'cooplift[dask]'") from None
 
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=float).encode())
     with Client(address, timeout="30s") as client:
