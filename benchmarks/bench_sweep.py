@@ -73,11 +73,14 @@ def main():
     ap.add_argument("--sample", type=int, default=24, help="runs checked against DOP853")
     ap.add_argument("--compare-dt", default="0.002,0.005", help="other RK4 steps to check")
     ap.add_argument("--t-final", type=float, default=None)
+    ap.add_argument("--dt", type=float, default=None, help="RK4 step (default: the spec's)")
     args = ap.parse_args()
     load = os.getloadavg()[0]   # other jobs on the machine
 
     base = load_spec(SPEC)
     ov = {} if args.t_final is None else {"simulation.t_final": args.t_final}
+    if args.dt is not None:
+        ov["simulation.dt"] = args.dt
     plan = plan_with(base, args.runs, ov)
     sim = plan.scenario(*plan.draws(0)).simulation
     run_sweep(plan_with(base, 2, ov), Path(tempfile.mkdtemp()))   # compile or load the cache

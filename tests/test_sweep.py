@@ -193,16 +193,20 @@ def test_local_sweep_outputs(local, tmp_path):
     assert thrust[:18].max() < thrust[18:].min()
 
 
-def test_interrupted_sweep_resumes_to_the_same_table(local, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+def test_interrupted_sweep_resumes_to_the_same_table(local, tmp_path, sig):
     spec, reference = local
     out = tmp_path / "out"
     proc = cooplift("sweep", str(spec), "--out", str(out))
     _wait_for_batches(out, proc, 1)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
     written = len(list((out / "batches").glob("batch-*.parquet")))
-    assert proc.returncode == 130, stderr
-    assert "continue with --resume" in stderr
+    if sig == signal.SIGINT:   # Ctrl-C: a message and exit code 130
+        assert proc.returncode == 130, stderr
+        assert "continue with --resume" in stderr
+    else:
+        assert proc.returncode == -signal.SIGKILL
     assert 1 <= written < 18 and not (out / "runs.parquet").exists()
     again = cooplift("sweep", str(spec), "--out", str(out))
     assert again.wait(timeout=120) == 2 and "--resume" in again.communicate()[1]

@@ -30,7 +30,6 @@ from . import __version__
 from .batch import QUANTITIES, REDUCTIONS, Metric, simulate_batch
 from .scenario import ScenarioError, apply_overrides, from_dict, read_document, tomllib
 
-Number = Union[int, float]
 #: Columns every run has besides its parameters and metrics.
 RUN_COLUMNS = ("run", "seed", "ok", "status_code", "status_time", "status_message")
 #: status_code of a run whose drawn parameters the scenario schema rejects.
