@@ -255,3 +255,13 @@ def test_dask_sweep_survives_a_dead_worker(local, tmp_path):
         for p in procs:
             p.kill()
             p.wait(timeout=30)
+
+
+def test_bad_scheduler_address_is_one_line_and_writes_nothing(tmp_path):
+    p = cooplift("sweep", str(spec_file(tmp_path)), "--out", str(tmp_path / "out"),
+                 "--scheduler", "nonsense")
+    _, stderr = p.communicate(timeout=120)
+    assert p.returncode == 2
+    assert stderr.strip().splitlines() == [
+        "error: --scheduler nonsense: missing port number in address 'nonsense'"]
+    assert not (tmp_path / "out").exists()

@@ -185,8 +185,6 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
         except KeyboardInterrupt:
             _fail(f"interrupted; the finished batches are in {out_dir / 'batches'}: continue "
                   f"with --resume", 130)
-        except OSError as e:   # scheduler unreachable
-            _fail(f"--scheduler {scheduler}: {e}")
     save_summary_plots(table, plan, out_dir / "plots")
     ok = table.column("ok").to_numpy(zero_copy_only=False)
     wall = time.perf_counter() - t0

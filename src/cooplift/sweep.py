@@ -392,22 +392,27 @@ def run_sweep(plan: Plan, out_dir: Path, scheduler: Optional[str] = None, resume
               progress: Optional[Callable[[int], None]] = None) -> pa.Table:
     """Run every batch not yet written, locally or on the Dask cluster at ``scheduler``;
     ``progress`` gets the number of runs finished so far. Returns the table of all runs."""
-    out = Output(out_dir, plan)
-    todo = out.prepare(resume)
-    done = plan.n_runs - sum(len(plan.batch_runs(b)) for b in todo)
-    if progress:
-        progress(done)
-    payload = plan.payload()
-    results = _dask(payload, todo, scheduler) if scheduler else _local(payload, todo)
+    client = _connect(scheduler) if scheduler else None   # before anything is written
     try:
-        for b, table in results:
-            _write(table, out.batch_file(b))
-            done += table.num_rows
-            if progress:
-                progress(done)
-    finally:   # on Ctrl-C too: stop the executor now
-        results.close()
-    return out.assemble()
+        out = Output(out_dir, plan)
+        todo = out.prepare(resume)
+        done = plan.n_runs - sum(len(plan.batch_runs(b)) for b in todo)
+        if progress:
+            progress(done)
+        payload = plan.payload()
+        results = _dask(client, payload, todo) if client else _local(payload, todo)
+        try:
+            for b, table in results:
+                _write(table, out.batch_file(b))
+                done += table.num_rows
+                if progress:
+                    progress(done)
+        finally:   # on Ctrl-C too: stop the executor now
+            results.close()
+        return out.assemble()
+    finally:
+        if client:
+            client.close()
 
 
 def _local(payload, todo):
@@ -428,24 +433,31 @@ def _local(payload, todo):
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask(payload, todo, address):
+def _connect(address: str):
     try:
-        from dask.distributed import Client, as_completed  # noqa: PLC0415 (optional)
+        from dask.distributed import Client  # noqa: PLC0415 (optional dependency)
     except ImportError:
         raise SweepError("--scheduler needs dask.distributed: "
                          "pip install 'cooplift[dask]'") from None
+    try:
+        return Client(address, timeout="30s")
+    except (OSError, ValueError, TypeError) as e:   # unreachable, or not an address
+        raise SweepError(f"--scheduler {address}: {e}") from None
+
+
+def _dask(client, payload, todo):
+    from dask.distributed import as_completed  # noqa: PLC0415 (optional dependency)
 
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=float).encode())
-    with Client(address, timeout="30s") as client:
-        # Named, pure tasks: a batch lost with a dying worker is recomputed elsewhere.
-        futures = {client.submit(run_batch, payload, b, pure=False, retries=3,
-                                 key=f"cooplift-batch-{digest.hexdigest()[:16]}-{b}"): b
-                   for b in todo}
-        for fut in as_completed(futures):
-            try:
-                table = fut.result()
-            except Exception as e:   # e.g. KilledWorker: the task took down workers 3 times
-                raise SweepError(f"--scheduler: batch {futures[fut]} failed on the cluster "
-                                 f"({type(e).__name__}: {e}); the finished batches are kept "
-                                 f"(--resume)") from None
-            yield futures[fut], table
+    # Named, pure tasks: a batch lost with a dying worker is recomputed elsewhere.
+    futures = {client.submit(run_batch, payload, b, pure=False, retries=3,
+                             key=f"cooplift-batch-{digest.hexdigest()[:16]}-{b}"): b
+               for b in todo}
+    for fut in as_completed(futures):
+        try:
+            table = fut.result()
+        except Exception as e:   # e.g. KilledWorker: the task took down workers 3 times
+            raise SweepError(f"--scheduler: batch {futures[fut]} failed on the cluster "
+                             f"({type(e).__name__}: {e}); the finished batches are kept "
+                             f"(--resume)") from None
+        yield futures[fut], table
