@@ -81,3 +81,34 @@ def settling_time(t: np.ndarray, x: np.ndarray, target, band: float) -> float:
 def max_increase(x: np.ndarray) -> float:
     """Largest increase between successive samples (<= 0 for a non-increasing series)."""
     return float(np.diff(np.asarray(x)).max())
+
+
+def robustness_metrics(traj, window: float = 1.0, hold_band: float = 0.2,
+                       sink_band: float = 0.02) -> dict:
+    """What a run with wind, noise, limits or faults reports (beyond the thesis).
+
+    ``steady_state_bias``: each agent's mean velocity error x_i' - v^d over the last
+    ``window`` seconds (m/s), and its norm; ``saturation``: output samples and time with an
+    actuator limit active, per agent; ``holds_payload``: the run completed and the payload's
+    velocity error stayed within ``hold_band`` and its vertical velocity error within
+    ``sink_band`` (m/s) over the last ``window`` seconds (it neither drifts away nor sinks);
+    ``warnings`` of the scenario (e.g. a consensus graph disconnected by a link drop).
+    """
+    t = traj.t
+    last = t >= t[-1] - window
+    bias = np.asarray(traj["xi"])[last].mean(axis=0)
+    sat = np.asarray(traj["saturated"])
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    e_c = np.asarray(traj["v_c"]) - np.asarray(traj["v_d"])[:, 0]
+    ev_c = np.linalg.norm(e_c, axis=-1)
+    ran = traj.ok and t[-1] >= traj.meta["scenario"]["simulation"]["t_final"] - 1e-9
+    return {"steady_state_bias": bias.tolist(),
+            "steady_state_bias_norm": np.linalg.norm(bias, axis=-1).tolist(),
+            "saturation": {"samples": (sat > 0).sum(axis=0).tolist(),
+                           "time_s": ((sat > 0).sum(axis=0) * dt).tolist(),
+                           "thrust_samples": (sat % 2 == 1).sum(axis=0).tolist(),
+                           "tilt_samples": (sat >= 2).sum(axis=0).tolist()},
+            "payload_velocity_error_final": float(ev_c[last].max()),
+            "holds_payload": bool(ran and ev_c[last].max() <= hold_band
+                                  and np.abs(e_c[last, 2]).max() <= sink_band),
+            "warnings": traj.meta.get("warnings", [])}

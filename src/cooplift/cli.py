@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -48,12 +49,13 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
     is still written), 2 for bad input (nothing is written)."""
     from .reproduce import run_to_dir
-    from .scenario import ScenarioError, load_scenario
+    from .scenario import ScenarioError, ScenarioWarning, load_scenario
 
     try:
         sc = load_scenario(scenario)
     except ScenarioError as e:
         _fail(str(e))
+    warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
     with _progress() as bar:
         task = bar.add_task(sc.name, total=1.0, info=f"{sc.simulation.t_final:g} s simulated")
         summary = run_to_dir(sc, out_dir, ("png", "pdf") if pdf else ("png",),
@@ -62,6 +64,8 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
         from .trajectory import Trajectory
 
         Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+    for w in summary.get("robustness", {}).get("warnings", []):
+        err.print(f"warning: {w}", markup=False, highlight=False, soft_wrap=True)
     claims = summary["claims"]
     npass = sum(c["status"] != "fail" for c in claims)
     timing = summary["timing"]

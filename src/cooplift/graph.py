@@ -52,3 +52,16 @@ def laplacian(graph, n: int) -> np.ndarray:
 def is_connected(L: np.ndarray) -> bool:
     """Whether the graph of a Laplacian is connected (its second eigenvalue is positive)."""
     return L.shape[0] == 1 or np.sort(np.linalg.eigvalsh(L))[1] > 1e-9
+
+
+def link_dropped(L: np.ndarray, i: int, j: int) -> np.ndarray:
+    """The Laplacian after the link between agents i and j (from 1) drops; ValueError if they
+    were not linked."""
+    a = -L[i - 1, j - 1]
+    if a == 0:
+        raise ValueError(f"link {i}-{j} is not in the consensus graph")
+    out = L.copy()
+    out[i - 1, j - 1] = out[j - 1, i - 1] = 0.0
+    out[i - 1, i - 1] -= a
+    out[j - 1, j - 1] -= a
+    return out

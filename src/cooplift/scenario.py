@@ -36,6 +36,10 @@ class ScenarioError(ValueError):
     """A scenario was rejected; the message names the field and the rule, on one line."""
 
 
+class ScenarioWarning(UserWarning):
+    """A valid scenario that may not do what its author expects (e.g. a disconnected graph)."""
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
 
@@ -308,6 +312,84 @@ class Claim(_Model):
     erratum: Optional[str] = None     # a thesis claim this project shows not to hold: why
 
 
+NonNeg = Annotated[float, Field(ge=0)]
+Vec3Pos = Annotated[list[Pos], Field(min_length=3, max_length=3)]
+
+
+class Gust(_Model):
+    """Discrete 1-cos gust w = A (1 - cos(2 pi (t - start) / duration)) / 2 (MIL-F-8785C)."""
+
+    start: NonNeg = 0.0             # (s)
+    duration: Pos = 1.0             # (s)
+    amplitude: Vec3                 # A, peak gust velocity (m/s)
+
+
+class Turbulence(_Model):
+    """Dryden turbulence (MIL-F-8785C / MIL-HDBK-1797), axes u, v, w along inertial x, y, z.
+    Defaults: the low-altitude model at h = 10 m with a light 7.7 m/s wind at 20 ft."""
+
+    intensity: Vec3Pos = [1.45, 1.45, 0.77]   # sigma_u, sigma_v, sigma_w (m/s)
+    scale: Vec3Pos = [67.0, 33.5, 5.0]        # L_u, L_v, L_w (m)
+    airspeed: Pos = 5.0             # V of the spectra, the team's speed through the air (m/s)
+    rate: Pos = 100.0               # sample rate of the seeded white noise (Hz)
+
+
+class Wind(_Model):
+    mean: Vec3 = [0.0, 0.0, 0.0]    # constant wind (m/s)
+    gust: Optional[Gust] = None
+    turbulence: Optional[Turbulence] = None
+    drag: NonNeg = 0.03             # c = rho C_D A / 2 of each agent (N s^2/m^2)
+    payload_drag: NonNeg = 0.02     # of the payload (N s^2/m^2)
+
+
+class Differentiator(_Model):
+    """Levant's robust exact differentiator of the measured contact forces (sensing.py)."""
+
+    lipschitz: Pos = 2000.0         # L, bound on |f_i''| (N/s^2)
+    use: Literal["exact", "levant"] = "exact"   # the f_i' the geometric law's jerk uses
+
+
+class Sensing(_Model):
+    rate: Pos = 200.0               # sensor sample rate (Hz)
+    velocity_noise: NonNeg = 0.0    # standard deviation per component (m/s)
+    force_noise: NonNeg = 0.0       # standard deviation per component (N)
+    differentiator: Optional[Differentiator] = None
+
+
+class Limits(_Model):
+    max_thrust: Optional[Pos] = None                    # per quadcopter (N)
+    max_tilt: Optional[Annotated[float, Field(gt=0, lt=np.pi / 2)]] = None   # from e3 (rad)
+
+    @model_validator(mode="after")
+    def _some(self):
+        if self.max_thrust is None and self.max_tilt is None:
+            raise ValueError("give max_thrust and/or max_tilt")
+        return self
+
+
+class Fault(_Model):
+    """A fault at ``time``: agent ``agent`` loses ``fraction`` of its thrust (thrust_loss), the
+    consensus link ``link`` = [i, j] drops (link_drop), or a contact detaches (detach)."""
+
+    kind: Literal["thrust_loss", "link_drop", "detach"]
+    time: NonNeg
+    agent: Optional[Annotated[int, Field(ge=1)]] = None
+    fraction: Optional[Annotated[float, Field(gt=0, le=1)]] = None
+    link: Optional[Annotated[list[Annotated[int, Field(ge=1)]],
+                             Field(min_length=2, max_length=2)]] = None
+
+    @model_validator(mode="after")
+    def _fields(self):
+        need = {"thrust_loss": ("agent", "fraction"), "link_drop": ("link",),
+                "detach": ("agent",)}[self.kind]
+        for k in ("agent", "fraction", "link"):
+            if k in need and getattr(self, k) is None:
+                raise ValueError(f"{k} is required for kind = '{self.kind}'")
+            if k not in need and getattr(self, k) is not None:
+                raise ValueError(f"{k} does not apply to kind = '{self.kind}'")
+        return self
+
+
 class Scenario(_Model):
     name: str = "unnamed"
     title: str = ""
@@ -323,6 +405,51 @@ class Scenario(_Model):
     manipulator: Optional[Manipulator] = None
     agents: Annotated[list[Agent], Field(min_length=1)]
     claims: list[Claim] = []
+    # beyond the thesis (disturbances.py, sensing.py)
+    wind: Optional[Wind] = None
+    sensing: Optional[Sensing] = None
+    limits: Optional[Limits] = None
+    faults: list[Fault] = []
+
+    @model_validator(mode="after")
+    def _robustness(self):
+        """Cross-field rules of the wind, sensing, limits and faults blocks."""
+        given = [k for k in ("wind", "sensing", "limits") if getattr(self, k) is not None]
+        given += ["faults"] if self.faults else []
+        if self.manipulator is not None and given:
+            raise ValueError(f"{given[0]}: not available for aerial manipulators ([manipulator])")
+        geometric = self.attitude.loop == "geometric"
+        if geometric and self.limits is not None:
+            raise ValueError("limits: needs attitude.loop = 'pd' or 'ideal' (the geometric "
+                             "law's F'' of a saturated command is not implemented)")
+        d = self.sensing.differentiator if self.sensing else None
+        if d is not None and d.use == "levant" and not geometric:
+            raise ValueError("sensing.differentiator.use: 'levant' feeds the geometric law's "
+                             "jerk; needs attitude.loop = 'geometric'")
+        n, seen = len(self.agents), set()
+        for k, f in enumerate(self.faults):
+            where = f"faults.{k}"
+            if f.agent is not None and f.agent > n:
+                raise ValueError(f"{where}.agent: {f.agent} is not in 1..{n}")
+            if f.kind == "thrust_loss" and geometric:
+                raise ValueError(f"{where}.kind: thrust_loss needs attitude.loop = 'pd' or "
+                                 "'ideal'")
+            if f.kind == "link_drop":
+                i, j = f.link
+                if self.control.law != "consensus":
+                    raise ValueError(f"{where}.kind: link_drop needs control.law = 'consensus'")
+                if max(i, j) > n or i == j:
+                    raise ValueError(f"{where}.link: must be two different agents in 1..{n}")
+                from .graph import laplacian, link_dropped  # noqa: PLC0415
+                try:
+                    link_dropped(laplacian(self.control.estimation.graph, n), i, j)
+                except ValueError as e:
+                    raise ValueError(f"{where}.link: {e}") from None
+            key = (f.kind, f.agent or tuple(sorted(f.link)))
+            if key in seen:
+                raise ValueError(f"{where}: a second {f.kind} fault of the same agent or link")
+            seen.add(key)
+        return self
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -526,6 +653,7 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
         arm_gain=np.full(n, arm_spec.gain if arm_spec else 0.0),
         arm_column=_COLUMNS[arm_spec.redundancy] if arm_spec else 0,
         arm_threshold=arm_spec.singular_threshold if arm_spec else 0.0,
+        **_robustness_params(sc, L),
     )
     y0 = np.zeros(system.state_size(p))
     x_c = np.array(sc.payload.position, dtype=float)
@@ -545,4 +673,74 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
     pay = n * na
     y0[pay:pay + 3] = x_c
     y0[pay + 3:pay + 6] = sc.payload.velocity
-    return p, y0
+    return p, y0   # differentiator states, if any, start at zero
+
+
+def _robustness_params(sc: Scenario, L: np.ndarray) -> dict:
+    """Params fields of the wind, sensing, limits and faults blocks (neutral without them);
+    random sequences seeded by simulation.seed, one stream each."""
+    from . import disturbances as dist, sensing  # noqa: PLC0415
+    from .graph import link_dropped  # noqa: PLC0415
+
+    n, sim = sc.n, sc.simulation
+    w, se, lim = sc.wind, sc.sensing, sc.limits
+    out = dict(wind_mean=np.zeros(3), gust=np.array([0.0, 1.0, 0.0, 0.0, 0.0]),
+               turb=np.zeros((1, 3)), turb_dt=1.0, drag=np.zeros(n + 1),
+               limits=np.array([np.inf, np.inf]), faults=np.tile(dist.NO_FAULT, (n, 1)),
+               lap_times=np.zeros(0), lap_after=np.zeros((0, n, n)), sense_on=0,
+               noise=np.zeros((1, n, 6)), noise_dt=1.0, n_extra=0, levant_L=1.0,
+               f_rate_mode=sensing.FRATE_EXACT)
+    if w is not None:
+        out.update(wind_mean=np.array(w.mean, dtype=float),
+                   drag=np.array([w.drag] * n + [w.payload_drag]))
+        if w.gust is not None:
+            out["gust"] = np.array([w.gust.start, w.gust.duration, *w.gust.amplitude])
+        if w.turbulence is not None:
+            tu = w.turbulence
+            dt = 1.0 / tu.rate
+            out["turb"] = dist.dryden_samples(tu.intensity, tu.scale, tu.airspeed, dt,
+                                              int(np.floor(sim.t_final / dt)) + 2,
+                                              np.random.default_rng([sim.seed, 1]))
+            out["turb_dt"] = dt
+    if se is not None:
+        dt = 1.0 / se.rate
+        out.update(sense_on=1, noise_dt=dt, noise=sensing.noise_samples(
+            se.velocity_noise, se.force_noise, n, sim.t_final, dt,
+            np.random.default_rng([sim.seed, 2])))
+        if se.differentiator is not None:
+            out.update(n_extra=sensing.DIFF_STATES * n, levant_L=se.differentiator.lipschitz,
+                       f_rate_mode=sensing.FRATE_LEVANT if se.differentiator.use == "levant"
+                       else sensing.FRATE_EXACT)
+    if lim is not None:
+        out.update(limits=np.array(
+            [lim.max_thrust or np.inf, np.tan(lim.max_tilt) if lim.max_tilt else np.inf]))
+    drops = sorted((f for f in sc.faults if f.kind == "link_drop"), key=lambda f: f.time)
+    laps = []
+    for f in drops:
+        laps.append(link_dropped(laps[-1] if laps else L, *f.link))
+    out.update(lap_times=np.array([f.time for f in drops]),
+               lap_after=np.array(laps).reshape(len(drops), n, n))
+    for f in sc.faults:
+        i = (f.agent or 0) - 1
+        if f.kind == "thrust_loss":
+            out["faults"][i, dist.FAULT_LOSS_TIME] = f.time
+            out["faults"][i, dist.FAULT_LOSS] = f.fraction
+        elif f.kind == "detach":
+            out["faults"][i, dist.FAULT_DETACH_TIME] = f.time
+    return out
+
+
+def warnings_of(sc: Scenario) -> list[str]:
+    """Warnings about a valid scenario: a link drop that disconnects the consensus graph."""
+    from .graph import is_connected, laplacian, link_dropped  # noqa: PLC0415
+
+    if sc.control.law != "consensus":
+        return []
+    L, out = laplacian(sc.control.estimation.graph, sc.n), []
+    for f in sorted((f for f in sc.faults if f.kind == "link_drop"), key=lambda f: f.time):
+        L = link_dropped(L, *f.link)
+        if not is_connected(L):
+            out.append(f"faults: after link {f.link[0]}-{f.link[1]} drops at t = {f.time:g} s "
+                       "the consensus graph is disconnected: the estimates of each part "
+                       "converge separately and their sum is no longer guaranteed (4.2.1)")
+    return out

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import platform
 import time
+import warnings
 from typing import Callable, Optional
 
 import numba
 import numpy as np
 
 from . import __version__, integrate, system
-from .scenario import Scenario, build
+from .scenario import Scenario, ScenarioWarning, build, warnings_of
 from .trajectory import Trajectory, split_signals
 
 _FAILURES = {
@@ -75,11 +76,14 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     wall = time.perf_counter() - t_start
     S = integrate.signals(T, Y, T.size, system.signal_size(p), p)
     report = status_report(status, p.n)
+    for w in warnings_of(sc):
+        warnings.warn(w, ScenarioWarning, stacklevel=2)
     traj = Trajectory(
         t=T, states=Y, signals=split_signals(S, p.n),
         meta={"scenario": sc.model_dump(mode="json"),
               "status": report,
               "seed": sim.seed,
+              "warnings": warnings_of(sc),
               "timing": {"wall_s": wall, "compile_s": compile_s, "steps": int(steps),
                          "simulated_s": float(T[-1]), "realtime_factor": float(T[-1]) / wall
                          if wall > 0 else None},

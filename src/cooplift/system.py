@@ -15,7 +15,8 @@ State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
     [7:]  attitude states: none (ideal actuation); Phi_i, Phi_i' (Euler PD; rad, rad/s);
           or R_i row by row (9) and the body rate Omega_i (rad/s) (geometric, (2.25)-(2.27))
 
-then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)].
+then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)], then, with a Levant
+differentiator configured (sensing.py), six states per agent [z0 (3) (N), z1 (3) (N/s)].
 
 Aerial manipulators at the kinematic level (``plant = PLANT_AM_KINEMATIC``, Ch. 6) have their
 own agent layout, ``na = AM_STATES = 9``:
@@ -33,7 +34,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import disturbances as dist
 from . import references
+from . import sensing as sense
 from .control.allocation import attitude_rates, force_to_attitude
 from .control.attitude import pd_torque
 from .control import geometric as geo
@@ -109,6 +112,13 @@ AGENT_SIGNALS = (
     Signal("joint_angles", "rad", 2, "arm joint angles eta_1, eta_2"),
     Signal("arm_points", "m", 9, "joint 1, joint 2 and end effector, inertial (rows of 3)"),
     Signal("sigma_min", "m/rad", 1, "smallest singular value of the partial Jacobian (6.53)"),
+    # disturbances, sensing, limits (disturbances.py, sensing.py); quadrotors only
+    Signal("v_meas", "m/s", 3, "measured velocity the controllers see (truth + noise)"),
+    Signal("f_meas", "N", 3, "measured contact force (truth + noise)"),
+    Signal("f_rate", "N/s", 3, "exact contact-force rate f_i' = Hess P(z) (x_i' - x_c')"),
+    Signal("f_rate_est", "N/s", 3, "Levant differentiator's estimate of f_i' (NaN without)"),
+    Signal("drag", "N", 3, "aerodynamic drag on the agent c_i |w - x_i'| (w - x_i')"),
+    Signal("saturated", "1", 1, "actuator limit active: 1 thrust, 2 tilt, 3 both"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -121,6 +131,8 @@ TEAM_SIGNALS = (
     Signal("f_sum", "N", 3, "sum of the contact forces"),
     Signal("V", "J", 1, "Lyapunov function V of (3.13) / V_1 of (4.7), (4.27)"),
     Signal("V2", "J", 1, "estimate Lyapunov term V_2 of (4.12) / (4.34)"),
+    Signal("wind", "m/s", 3, "wind velocity w(t): constant + 1-cos gust + Dryden turbulence"),
+    Signal("drag_c", "N", 3, "aerodynamic drag on the payload"),
 )
 
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
@@ -159,6 +171,9 @@ S_Q, S_QD, S_JA, S_ARM, S_SIG = (
     AGENT_OFFSET[k] for k in ("q", "q_rate", "joint_angles", "arm_points", "sigma_min"))
 G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
     TEAM_OFFSET[k] for k in ("t_ref", "v_d", "shape", "x_c", "v_c", "acc_c", "f_sum", "V", "V2"))
+S_VM, S_FM, S_FR, S_FRE, S_DRAG, S_SAT = (
+    AGENT_OFFSET[k] for k in ("v_meas", "f_meas", "f_rate", "f_rate_est", "drag", "saturated"))
+G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
 
 
 class Params(NamedTuple):
@@ -196,6 +211,23 @@ class Params(NamedTuple):
     arm_gain: np.ndarray      # (N,) K_i of (6.52) (m/(N s))
     arm_column: int           # third coordinate of the partial inverse (6.53), index in q
     arm_threshold: float      # smallest admissible sigma_min of (6.53) (m/rad)
+    # beyond the thesis (disturbances.py, sensing.py); inactive unless the scenario sets them
+    wind_mean: np.ndarray     # (3,) constant wind (m/s)
+    gust: np.ndarray          # (5,) 1-cos gust: start (s), duration (s), amplitude (3) (m/s)
+    turb: np.ndarray          # (K, 3) Dryden samples (m/s), linearly interpolated
+    turb_dt: float            # their interval (s)
+    drag: np.ndarray          # (N + 1,) drag coefficients c = rho C_D A / 2, agents then payload
+    #                           (zero without a [wind] block: no drag, no wind)
+    limits: np.ndarray        # (2,) maximum thrust (N), tangent of the maximum tilt (inf: none)
+    faults: np.ndarray        # (N, 3) thrust-loss time (s), lost fraction, detach time (s)
+    lap_times: np.ndarray     # (K,) times of consensus link drops (s)
+    lap_after: np.ndarray     # (K, N, N) Laplacian after each drop
+    sense_on: int             # 1: controllers see noisy measurements
+    noise: np.ndarray         # (K, N, 6) noise per sensor sample: velocity, contact force
+    noise_dt: float           # sensor sample interval (s)
+    n_extra: int              # states after the payload: Levant differentiator, 6 per agent
+    levant_L: float           # its Lipschitz bound L on f_i'' (N/s^2)
+    f_rate_mode: int          # sensing.FRATE_EXACT | FRATE_LEVANT: f_i' the geometric law uses
 
 
 def agent_param(p: Params, name: str) -> np.ndarray:
@@ -213,7 +245,7 @@ def agent_states(attitude: int) -> int:
 @njit(cache=True, error_model="numpy")
 def state_size(p):
     """Length of the state vector."""
-    return p.n * p.na + PAYLOAD_STATES
+    return p.n * p.na + PAYLOAD_STATES + p.n_extra
 
 
 @njit(cache=True, error_model="numpy")
@@ -285,14 +317,17 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP],
                           _get3(sig, i * NS_AGENT + S_Z))
     df = v3.mv(K, v3.sub(v, v_c))
+    if p.f_rate_mode == sense.FRATE_LEVANT:   # f' estimated from measured forces instead
+        df = _get3(sig, i * NS_AGENT + S_FRE)
     jerk = v3.lin3(T1 / m, b3, T / m, v3.mv(R, v3.cross(Omega, E3)), -1.0 / m, df)
     # Second derivative of the setpoint: squeeze, plus (s lift) differentiated twice; with an
     # adaptive estimate the lift's second derivative is g times that of M_hat.
     lift2 = 0.0
     if p.law == LAW_ADAPTIVE:
         consensus = 0.0
+        Lap = dist.laplacian_at(t, p)
         for j in range(n):
-            consensus += p.laplacian[i, j] * sig[j * NS_AGENT + S_MH1]
+            consensus += Lap[i, j] * sig[j * NS_AGENT + S_MH1]
         lift2 = g * A[i, P_GAIN] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
     f_d2 = (sq2[0], sq2[1], sq2[2] + sh2[0] * lift + 2.0 * sh1[0] * lift1 + sh[0] * lift2)
     F2 = commanded_force(Gamma, jerk, v_d2, f_d2, 0.0, g)
@@ -424,12 +459,21 @@ def evaluate(t, y, p, dydt, sig, status, log):
         _manipulators(y, p, dydt, sig, status, log, v_d, s, s1)
         return
 
+    w = dist.wind(t, p)
+    Lap = dist.laplacian_at(t, p)
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
         b, o = i * na, i * NS_AGENT
         z = deformation(_get3(y, b + X), x_c, _at3(A, i, P_R))
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
+        f = v3.scale(dist.attached(t, p, i), f)   # 0 after a contact-detach fault
+        vm = sense.velocity(t, p, i, _get3(y, b + V))   # what the controllers see
+        _put3(sig, o + S_VM, vm)
+        if p.n_extra:
+            _put3(sig, o + S_FRE, sense.levant_rates(
+                y, pay + PAYLOAD_STATES + sense.DIFF_STATES * i, sense.force(t, p, i, f),
+                p.levant_L, dydt))
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
         fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
@@ -439,8 +483,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
-                consensus += p.laplacian[i, j] * y[j * na + MHAT]
-            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, y[b + V + 2] - v_d[2], consensus)
+                consensus += Lap[i, j] * y[j * na + MHAT]
+            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, vm[2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
 
     for i in range(n):
@@ -458,20 +502,25 @@ def evaluate(t, y, p, dydt, sig, status, log):
         f_d1 = (sq1[0], sq1[1], sq1[2] + s1 * lift + s * lift1)
         m, psi_des = A[i, P_M], A[i, P_PSI]
         Gamma = _mat3(A, i, P_GAMMA)
-        F = commanded_force(Gamma, v, v_d, f_d, m, g)
+        F = commanded_force(Gamma, _get3(sig, o + S_VM), v_d, f_d, m, g)
+        F_raw = F
+        F, _, sat = dist.saturate(F, F, p)   # within the actuator limits (inf without)
+        eta = dist.thrust_factor(t, p, i)   # 1 - lost fraction after a thrust-loss fault
+        # contact force minus drag (zero without wind): what the agent's translation (2.8) feels
+        f_ext = v3.sub(f, dist.drag(p.drag[i], w, v))
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
         if p.attitude == ATT_IDEAL:
-            F_app = F
+            F_app = v3.scale(eta, F)
             Phi = Phi_des
             Phi_des_dot = (0.0, 0.0, 0.0)
             tau = (0.0, 0.0, 0.0)
             F1 = (0.0, 0.0, 0.0)
-            a = translational_acceleration(F_app, f, m, g)
+            a = translational_acceleration(F_app, f_ext, m, g)
         elif p.attitude == ATT_GEOMETRIC:
             F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d = _geometric_agent(
-                t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
+                t, y, p, i, sig, dydt, status, v, f_ext, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
                 lift, lift1, Gamma, F, f_d1)
             Phi_des_dot = (np.nan, np.nan, np.nan)
             Phi = (0.0, 0.0, 0.0)
@@ -487,11 +536,12 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _fail(status, FZ_NONPOSITIVE, i, F[2])
             Phi = _get3(y, b + ATT)
             Phi_dot = _get3(y, b + ATT + 3)
-            F_app = applied_force(T, Phi)
-            a = translational_acceleration(F_app, f, m, g)
+            F_app = applied_force(eta * T, Phi)
+            a = translational_acceleration(F_app, f_ext, m, g)
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
+            _, F1, _ = dist.saturate(F_raw, F1, p)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
@@ -537,8 +587,17 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _put3(sig, o + S_R + 3 * r, R[r])
                 _put3(sig, o + S_RD + 3 * r, Rd[r])
             sig[o + S_PSI] = psi_thesis(R, Rd)
+            K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z))
+            f_rate = v3.scale(dist.attached(t, p, i), v3.mv(K, v3.sub(v, v_c)))
+            _put3(sig, o + S_FR, f_rate)
+            _put3(sig, o + S_FM, sense.force(t, p, i, f))
+            _put3(sig, o + S_DRAG, v3.sub(f, f_ext))
+            sig[o + S_SAT] = sat
+            if not p.n_extra:
+                _put3(sig, o + S_FRE, (np.nan, np.nan, np.nan))
 
-    a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
+    drag_c = dist.drag(p.drag[n], w, v_c)
+    a_c = point_mass_acceleration(v3.add((fs0, fs1, fs2), drag_c), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
@@ -547,6 +606,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
         _put3(sig, tb + G_AC, a_c)
         _put3(sig, tb + G_FS, (fs0, fs1, fs2))
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+        _put3(sig, tb + G_WIND, w)
+        _put3(sig, tb + G_DRAGC, drag_c)
 
 
 @njit(cache=True, error_model="numpy")

@@ -42,7 +42,12 @@ class Trajectory:
         from .analysis import check_claims  # noqa: PLC0415 (analysis reads trajectories)
 
         final = {k: np.asarray(v[-1]).tolist() for k, v in self.signals.items()}
-        return {
+        sc = self.meta.get("scenario", {})
+        extra = {}
+        if any(sc.get(k) for k in ("wind", "sensing", "limits", "faults")):
+            from .analysis import robustness_metrics  # noqa: PLC0415
+            extra["robustness"] = robustness_metrics(self)
+        return {**extra,
             "scenario": self.meta.get("scenario", {}).get("name", "unnamed"),
             "status": self.meta.get("status", {}),
             "final": final,

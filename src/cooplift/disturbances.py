@@ -1,0 +1,197 @@
+"""Beyond the thesis (Ch. 8 future work): wind, actuator limits and faults (DESIGN.md section 3).
+
+Wind is the sum of a constant w_0, a discrete 1-cos gust and Dryden turbulence, the same at
+every point of the team (the team is small against the turbulence scales). It acts as quadratic
+aerodynamic drag ``c |w - v| (w - v)`` on each agent and on the payload, with ``c = rho C_D A / 2``
+(N s^2/m^2) from the scenario.
+
+Dryden turbulence (MIL-F-8785C, MIL-HDBK-1797) is sampled once per run in
+:func:`dryden_samples` from seeded white noise through the exact discretization of the
+spectra's shaping filters, at a fixed sample rate, and read in the right-hand side by linear
+interpolation, so every RK4 stage sees one well-defined function of time and a seed gives
+bit-identical runs.
+
+Compiled helpers take the parameter record ``p`` (system.Params) and return tuples; all of them
+are no-ops for a scenario without the corresponding block, so thesis runs are unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.linalg import expm, solve_continuous_lyapunov
+
+from . import vec3 as v3
+
+# Saturation flags (logged as the per-agent signal "saturated")
+SAT_THRUST, SAT_TILT = 1, 2
+# Columns of Params.faults (one row per agent)
+FAULT_LOSS_TIME, FAULT_LOSS, FAULT_DETACH_TIME = 0, 1, 2
+NO_FAULT = (np.inf, 0.0, np.inf)
+
+
+# ------------------------------------------------------------------------------------ wind
+
+@njit(cache=True, error_model="numpy")
+def wind(t, p):
+    """Wind velocity w(t) (m/s): constant + 1-cos gust + Dryden turbulence (linear interp.).
+
+    The gust row is [start, duration, A_x, A_y, A_z]: w_g = A (1 - cos(2 pi (t - start) /
+    duration)) / 2 inside its window, zero outside (MIL-F-8785C discrete gust).
+    """
+    w0, g = p.wind_mean, p.gust
+    s = 0.0
+    tau = t - g[0]
+    if 0.0 <= tau <= g[1]:
+        s = 0.5 * (1.0 - np.cos(2.0 * np.pi * tau / g[1]))
+    u = (w0[0] + s * g[2], w0[1] + s * g[3], w0[2] + s * g[4])
+    K = p.turb.shape[0]
+    x = t / p.turb_dt
+    k = min(max(int(np.floor(x)), 0), K - 2) if K > 1 else 0
+    a = min(max(x - k, 0.0), 1.0) if K > 1 else 0.0
+    T = p.turb
+    k1 = min(k + 1, K - 1)
+    return (u[0] + (1.0 - a) * T[k, 0] + a * T[k1, 0],
+            u[1] + (1.0 - a) * T[k, 1] + a * T[k1, 1],
+            u[2] + (1.0 - a) * T[k, 2] + a * T[k1, 2])
+
+
+@njit(cache=True, error_model="numpy")
+def drag(c, w, v):
+    """Quadratic aerodynamic drag c |w - v| (w - v) (N) on a body of velocity v in wind w."""
+    r = v3.sub(w, v)
+    return v3.scale(c * v3.norm(r), r)
+
+
+def dryden_filters(sigma, scale, airspeed):
+    """State-space shaping filters (A, B, C) of the Dryden spectra, one per axis.
+
+    Longitudinal  H_u = sigma_u sqrt(2 L_u / (pi V)) / (1 + (L_u/V) s);
+    lateral and vertical  H = sigma sqrt(L / (pi V)) (1 + sqrt(3) (L/V) s) / (1 + (L/V) s)^2,
+    driven by white noise of unit one-sided spectral density in omega, so the output variance
+    is sigma^2 (MIL-F-8785C, MIL-HDBK-1797 continuous turbulence).
+    """
+    V = airspeed
+    out = []
+    for axis, (s, L) in enumerate(zip(sigma, scale)):
+        tau = L / V
+        if axis == 0:
+            A = np.array([[-1.0 / tau]])
+            B = np.array([[1.0 / tau]])
+            C = np.array([[s * np.sqrt(2.0 * L / (np.pi * V))]])
+        else:   # controllable form of k (1 + sqrt3 tau s) / (tau s + 1)^2
+            k = s * np.sqrt(L / (np.pi * V))
+            A = np.array([[0.0, 1.0], [-1.0 / tau**2, -2.0 / tau]])
+            B = np.array([[0.0], [1.0 / tau**2]])
+            C = np.array([[k, k * np.sqrt(3.0) * tau]])
+        out.append((A, B, C))
+    return out
+
+
+def dryden_samples(sigma, scale, airspeed, dt, n, rng):
+    """n samples (n, 3) of Dryden turbulence at interval dt (m/s), started stationary.
+
+    Exact discretization of each shaping filter driven by white noise of one-sided density 1
+    (two-sided pi): x_{k+1} = e^{A dt} x_k + w_k with w_k ~ N(0, Q_d) (Van Loan), and x_0 drawn
+    from the stationary covariance P of A P + P A^T + pi B B^T = 0.
+    """
+    out = np.zeros((n, 3))
+    for axis, (A, B, C) in enumerate(dryden_filters(sigma, scale, airspeed)):
+        m = A.shape[0]
+        Q = np.pi * B @ B.T
+        P = solve_continuous_lyapunov(A, -Q)
+        Ad = expm(A * dt)
+        Qd = P - Ad @ P @ Ad.T   # exact for a stationary process
+        x = _sqrt_psd(P) @ rng.standard_normal(m)
+        Lq = _sqrt_psd(Qd)
+        noise = rng.standard_normal((n, m))
+        for k in range(n):
+            out[k, axis] = (C @ x)[0]
+            x = Ad @ x + Lq @ noise[k]
+    return out
+
+
+def _sqrt_psd(S):
+    """A square root of a symmetric positive semi-definite matrix (eigenvalues clipped at 0:
+    Q_d of a fast sample is near singular, where a Cholesky factorization fails)."""
+    lam, U = np.linalg.eigh(0.5 * (S + S.T))
+    return U * np.sqrt(np.clip(lam, 0.0, None))
+
+
+def dryden_variance(sigma, scale, airspeed):
+    """Stationary output variance of each shaping filter (= sigma^2 by construction)."""
+    return np.array([(C @ solve_continuous_lyapunov(A, -np.pi * B @ B.T) @ C.T)[0, 0]
+                     for A, B, C in dryden_filters(sigma, scale, airspeed)])
+
+
+# ---------------------------------------------------------------------------- actuator limits
+
+@njit(cache=True, error_model="numpy")
+def _tilt_limit(F, F1, tan_max):
+    """Scale the horizontal part of F so that its tilt from e3 is at most atan(tan_max),
+    keeping F_z, and the time derivative of that map along F1."""
+    h = np.sqrt(F[0] * F[0] + F[1] * F[1])
+    if not h > tan_max * F[2]:
+        return F, F1, False
+    c = tan_max * F[2] / h
+    u = (F[0] / h, F[1] / h)
+    hd = u[0] * F1[0] + u[1] * F1[1]
+    cd = tan_max * (F1[2] * h - F[2] * hd) / (h * h)
+    return ((c * F[0], c * F[1], F[2]),
+            (cd * F[0] + c * F1[0], cd * F[1] + c * F1[1], F1[2]), True)
+
+
+@njit(cache=True, error_model="numpy")
+def _norm_limit(F, F1, T_max):
+    """Scale F to norm at most T_max, and the time derivative of that map along F1."""
+    n = v3.norm(F)
+    if not n > T_max:
+        return F, F1, False
+    u = v3.scale(1.0 / n, F)
+    return (v3.scale(T_max, u),
+            v3.scale(T_max / n, v3.sub(F1, v3.scale(v3.dot(u, F1), u))), True)
+
+
+@njit(cache=True, error_model="numpy")
+def saturate(F, F1, p):
+    """Commanded force within the actuator limits: tilt at most ``max_tilt``, then thrust at
+    most ``max_thrust`` (direction kept); with the exact rate of the saturated command, so the
+    desired-angle rates (3.6)-(3.7) stay exact. Returns (F, F', flags SAT_THRUST | SAT_TILT).
+
+    A command with F_z <= 0 is left to the FZ_NONPOSITIVE check (no upright solution).
+    """
+    flags = 0
+    if F[2] > 0.0:
+        F, F1, tilted = _tilt_limit(F, F1, p.limits[1])
+        if tilted:
+            flags += SAT_TILT
+    F, F1, capped = _norm_limit(F, F1, p.limits[0])
+    if capped:
+        flags += SAT_THRUST
+    return F, F1, flags
+
+
+# ------------------------------------------------------------------------------------ faults
+
+@njit(cache=True, error_model="numpy")
+def thrust_factor(t, p, i):
+    """Fraction of its commanded thrust agent i still produces (1 - loss after the fault)."""
+    row = p.faults[i]
+    return 1.0 - row[FAULT_LOSS] if t >= row[FAULT_LOSS_TIME] else 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def attached(t, p, i):
+    """1.0 while agent i's contact transmits force, 0.0 after a contact-detach fault."""
+    return 1.0 if t < p.faults[i, FAULT_DETACH_TIME] else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def laplacian_at(t, p):
+    """The consensus Laplacian in force at t: the initial one until the first link drop, then
+    the one after the latest drop (precomputed in scenario.build)."""
+    k = -1
+    for j in range(p.lap_times.size):
+        if t >= p.lap_times[j]:
+            k = j
+    return p.laplacian if k < 0 else p.lap_after[k]

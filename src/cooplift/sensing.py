@@ -1,0 +1,74 @@
+"""Measurements the controllers see, and Levant's robust exact differentiator for f_i'.
+
+The plant integrates the true state; the force law and the mass estimator see measured
+velocities, and the differentiator measured contact forces: truth plus seeded Gaussian noise,
+one draw per sensor sample, held between samples (zero-order hold of the noise, drawn once per
+run in :func:`noise_samples`, so RK4 stages see a well-defined function of time). The sampling
+delay of a real sensor is not modelled (docs/robustness.md).
+
+Levant's first-order differentiator (A. Levant, Int. J. Control 76(9-10), 2003, n = 1):
+
+    z0' = -lambda_1 L^(1/2) |z0 - f|^(1/2) sign(z0 - f) + z1,   z1' = -lambda_0 L sign(z0 - f)
+
+converges in finite time to z0 = f, z1 = f' for any signal with |f''| <= L (lambda_1 = 1.5,
+lambda_0 = 1.1). Its states are appended to the state vector after the payload, six per agent
+[z0 (3), z1 (3)] (system.py, state layout).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+LAMBDA_0, LAMBDA_1 = 1.1, 1.5
+DIFF_STATES = 6                 # per agent: z0 and z1, 3 components each
+FRATE_EXACT, FRATE_LEVANT = 0, 1
+
+
+def noise_samples(velocity_std, force_std, n_agents, t_final, dt, rng):
+    """Noise of every sensor sample (K, N, 6): velocity (m/s) then contact force (N)."""
+    k = int(np.floor(t_final / dt)) + 2
+    std = np.array([velocity_std] * 3 + [force_std] * 3)
+    return rng.standard_normal((k, n_agents, 6)) * std
+
+
+@njit(cache=True, error_model="numpy")
+def _noise(t, p, i, c):
+    k = min(max(int(np.floor(t / p.noise_dt)), 0), p.noise.shape[0] - 1)
+    return (p.noise[k, i, c], p.noise[k, i, c + 1], p.noise[k, i, c + 2])
+
+
+@njit(cache=True, error_model="numpy")
+def velocity(t, p, i, v):
+    """Agent i's measured velocity x_i' + noise (m/s)."""
+    if p.sense_on == 0:
+        return v
+    n = _noise(t, p, i, 0)
+    return (v[0] + n[0], v[1] + n[1], v[2] + n[2])
+
+
+@njit(cache=True, error_model="numpy")
+def force(t, p, i, f):
+    """Agent i's measured contact force f_i + noise (N)."""
+    if p.sense_on == 0:
+        return f
+    n = _noise(t, p, i, 3)
+    return (f[0] + n[0], f[1] + n[1], f[2] + n[2])
+
+
+@njit(cache=True, error_model="numpy")
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def levant_rates(y, k, f, L, dydt):
+    """Rates of the differentiator states y[k:k+6] = [z0, z1] driven by the signal f (tuple),
+    written to dydt[k:k+6]; returns the estimate z1 of f'."""
+    rootL = np.sqrt(L)
+    for c in range(3):
+        e = y[k + c] - f[c]
+        s = _sign(e)
+        dydt[k + c] = -LAMBDA_1 * rootL * np.sqrt(abs(e)) * s + y[k + 3 + c]
+        dydt[k + 3 + c] = -LAMBDA_0 * L * s
+    return (y[k + 3], y[k + 4], y[k + 5])
