@@ -314,3 +314,34 @@ def test_cli_prints_the_disconnection_warning_on_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("warning: faults: after link 1-2 drops")
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["robustness"]["warnings"] and "saturation" in s["robustness"]
+
+
+# ------------------------------------------------------------------------ numerical trouble
+
+def test_nonfinite_state_stops_the_run_with_time_signal_and_value():
+    """Stiff springs at a 10 ms step with no speed bound: the state overflows to NaN; the run
+    stops at the first non-finite step and keeps the finite trajectory before it."""
+    sc = cl.variant(cl.load_scenario("thesis/3.2.2"), {
+        "attitude.loop": "ideal", "contact.stiffness": 1e8, "simulation.dt": 0.01,
+        "simulation.max_speed": float("inf"), "simulation.t_final": 5.0})
+    r = cl.simulate(sc)
+    st = r.meta["status"]
+    assert not r.ok and st["code"] == cl.system.NONFINITE and st["signal"] == "state"
+    assert 0.0 < st["time"] < 1.0 and not np.isfinite(st["value"])
+    assert r.t[-1] <= st["time"] + 1e-12 and np.all(np.isfinite(r.states))
+    assert f"t = {st['time']:.4f} s" in st["message"]
+
+
+def test_cli_exits_1_on_a_non_positive_vertical_force_and_keeps_the_trajectory(tmp_path):
+    """The printed PD law (2.16) drives F_z through zero at 0.746 s (docs/thesis-notes.md)."""
+    src = cl.scenario._resolve("thesis/3.2.2").read_text()
+    f = tmp_path / "s.toml"
+    f.write_text(src.replace('form = "corrected"', 'form = "printed"'))
+    r = subprocess.run([sys.executable, "-m", "cooplift", "run", str(f), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 1
+    assert "run stopped at t = 0.7460 s: agent 1: the commanded vertical force" in r.stderr
+    assert "F_cmd = -" in r.stderr and "Traceback" not in r.stderr
+    traj = cl.Trajectory.load(tmp_path / "o" / "trajectory.npz")
+    assert traj.t[-1] == pytest.approx(0.74) and not traj.ok
+    assert np.all(np.isfinite(traj.states))

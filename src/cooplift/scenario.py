@@ -8,6 +8,7 @@ reaches the compiled core.
 from __future__ import annotations
 
 import copy
+import json
 import re
 import sys
 from importlib import resources
@@ -171,7 +172,10 @@ class Control(_Model):
     @field_validator("Gamma")
     @classmethod
     def _gamma(cls, v):
-        G = np.array(v, dtype=float)
+        try:
+            G = np.array(v, dtype=float)
+        except (TypeError, ValueError):   # nested non-numbers, ragged rows
+            raise ValueError("must be 3 diagonal entries or a 3x3 matrix of numbers") from None
         if G.shape == (3,):
             G = np.diag(G)
         if G.shape != (3, 3):
@@ -313,6 +317,7 @@ class Claim(_Model):
 
 
 NonNeg = Annotated[float, Field(ge=0)]
+MAX_SAMPLES = 2e7   # values of precomputed turbulence or sensor noise (160 MB)
 Vec3Pos = Annotated[list[Pos], Field(min_length=3, max_length=3)]
 
 
@@ -426,7 +431,15 @@ class Scenario(_Model):
         if d is not None and d.use == "levant" and not geometric:
             raise ValueError("sensing.differentiator.use: 'levant' feeds the geometric law's "
                              "jerk; needs attitude.loop = 'geometric'")
-        n, seen = len(self.agents), set()
+        T, n = self.simulation.t_final, len(self.agents)
+        rates = [("wind.turbulence.rate", 3, self.wind.turbulence.rate if self.wind
+                  and self.wind.turbulence else 0.0),
+                 ("sensing.rate", 6 * n, self.sensing.rate if self.sensing else 0.0)]
+        for where, channels, rate in rates:   # seeded sequences are drawn in advance
+            if T * rate * channels > MAX_SAMPLES:
+                raise ValueError(f"{where}: t_final * rate = {T * rate:.3g} samples of "
+                                 f"{channels} signals exceed {MAX_SAMPLES:.0e} values")
+        seen = set()
         for k, f in enumerate(self.faults):
             where = f"faults.{k}"
             if f.agent is not None and f.agent > n:
@@ -495,8 +508,11 @@ class Scenario(_Model):
 
 def _format(err: ValidationError, source: str) -> str:
     e = err.errors()[0]
-    loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-"))
-    msg = e["msg"].removeprefix("Value error, ")
+    # a key that is not a plain name (an unknown key can be any string) is quoted, so the
+    # message stays on one line
+    loc = ".".join(str(p) if re.fullmatch(r"[\w-]+", str(p)) else json.dumps(str(p))
+                   for p in e["loc"] if not str(p).startswith("function-"))
+    msg = " ".join(e["msg"].removeprefix("Value error, ").split())
     if e["type"] == "extra_forbidden":
         msg = "unknown key"
     return f"{source}: {loc or 'scenario'}: {msg}"

@@ -1,0 +1,183 @@
+"""Fuzzing the scenario loader and the CLI (issue 9): random and mutated scenario documents are
+accepted (and then assemble into compiled parameters) or rejected with one line naming a
+field; nothing raises an unhandled exception and a rejected run writes no file."""
+
+import copy
+import math
+import re
+import tomllib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+import cooplift as cl
+from cooplift.cli import app
+from cooplift.scenario import ScenarioError, build, read_document
+
+SEEDS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/6.4.2", "robustness/thrust-loss",
+         "robustness/turbulence", "robustness/noise", "robustness/link-drop",
+         "robustness/differentiator", "robustness/limits"]
+DOCS = {name: read_document(name)[0] for name in SEEDS}
+# "file: field.path: rule": the path is dotted names, indices or quoted keys, or "scenario"
+_KEY = r'([\w-]+|"(\\.|[^"\\\n])*")'   # a plain name or a JSON-quoted string
+MESSAGE = re.compile(rf"^s\.toml: {_KEY}(\.{_KEY})*: \S")
+
+scalars = st.one_of(
+    st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0, 1, 2, -1, 0.0, 1e-300, 1e300, 3, 8, "linear", "pd", "consensus",
+                     "levant", "thrust_loss", "link_drop", "detach", "exact", ""]),
+    st.text(max_size=8), st.booleans())
+values = st.recursive(scalars, lambda inner: st.one_of(
+    st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
+    max_leaves=8)
+BLOCKS = {"wind": st.fixed_dictionaries({}, optional={
+              "mean": st.lists(st.floats(-20, 20), min_size=0, max_size=4),
+              "gust": st.fixed_dictionaries({"amplitude": st.lists(st.floats(-20, 20),
+                                                                   min_size=3, max_size=3)},
+                                            optional={"start": st.floats(-1, 40),
+                                                      "duration": st.floats(-1, 5)}),
+              "turbulence": st.fixed_dictionaries({}, optional={
+                  "rate": st.floats(-10, 1e9), "airspeed": st.floats(-1, 30)}),
+              "drag": st.floats(-1, 1)}),
+          "sensing": st.fixed_dictionaries({}, optional={
+              "rate": st.floats(-10, 1e9), "velocity_noise": st.floats(-1, 1),
+              "differentiator": st.fixed_dictionaries({}, optional={
+                  "use": st.sampled_from(["exact", "levant", "magic"]),
+                  "lipschitz": st.floats(-1, 1e6)})}),
+          "limits": st.fixed_dictionaries({}, optional={
+              "max_thrust": st.floats(-5, 50), "max_tilt": st.floats(-1, 3)}),
+          "faults": st.lists(st.fixed_dictionaries(
+              {"kind": st.sampled_from(["thrust_loss", "link_drop", "detach", "boom"]),
+               "time": st.floats(-1, 40)},
+              optional={"agent": st.integers(-1, 5), "fraction": st.floats(-0.5, 1.5),
+                        "link": st.lists(st.integers(0, 4), min_size=0, max_size=3)}),
+              max_size=3)}
+
+
+def _paths(doc, prefix=()):
+    """Every (path, value) of a nested document."""
+    if isinstance(doc, dict):
+        items = doc.items()
+    elif isinstance(doc, list):
+        items = enumerate(doc)
+    else:
+        return
+    for k, v in items:
+        yield prefix + (k,), v
+        yield from _paths(v, prefix + (k,))
+
+
+def _set(doc, path, value):
+    for k in path[:-1]:
+        doc = doc[k]
+    doc[path[-1]] = value
+
+
+def _delete(doc, path):
+    for k in path[:-1]:
+        doc = doc[k]
+    del doc[path[-1]]
+
+
+@st.composite
+def documents(draw):
+    """A built-in scenario, changed by a few random mutations: a value replaced by a random
+    one, a key deleted, an unknown key added, or a robustness block inserted."""
+    doc = copy.deepcopy(DOCS[draw(st.sampled_from(SEEDS))])
+    for _ in range(draw(st.integers(1, 4))):
+        paths = list(_paths(doc))
+        op = draw(st.sampled_from(["replace", "delete", "add", "block"]))
+        if op == "block":
+            key = draw(st.sampled_from(sorted(BLOCKS)))
+            doc[key] = draw(BLOCKS[key])
+        elif op == "add" or not paths:
+            doc[draw(st.text(min_size=1, max_size=6))] = draw(values)
+        else:
+            path, _ = draw(st.sampled_from(paths))
+            if op == "delete" and isinstance(path[-1], str):
+                _delete(doc, path)
+            else:
+                _set(doc, path, draw(values))
+    return doc
+
+
+def _check(doc):
+    """Accepted and assembled, or rejected with one line naming a field."""
+    try:
+        sc = cl.scenario.from_dict(doc, "s.toml")
+    except ScenarioError as e:
+        msg = str(e)
+        assert "\n" not in msg and MESSAGE.match(msg), msg
+        return False
+    p, y0 = build(sc)   # valid input must assemble without error
+    assert y0.size == p.n * p.na + 6 + p.n_extra and np.all(np.isfinite(y0))
+    return True
+
+
+@settings(max_examples=2500, deadline=None, suppress_health_check=list(HealthCheck))
+@given(documents())
+def test_mutated_documents_are_accepted_or_rejected_with_one_line(doc):
+    _check(doc)
+
+
+@settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.dictionaries(st.sampled_from(["simulation", "payload", "contact", "control", "attitude",
+                                        "agents", "wind", "sensing", "limits", "faults", "x"]),
+                       values, max_size=5))
+def test_random_documents_are_rejected_with_one_line(doc):
+    _check(doc)
+
+
+def _toml(value):
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") \
+            if math.isinf(value) else repr(value)
+    if isinstance(value, (int,)):
+        return str(value)
+    if isinstance(value, str):
+        return '"' + value.encode("unicode_escape").decode().replace('"', '\\"') + '"'
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return "{" + ", ".join(f'"{k}" = {_toml(v)}' for k, v in value.items()) + "}"
+
+
+def _document_text(doc):
+    """A TOML text of a document: every top-level key as an inline value."""
+    return "\n".join(f'"{k}" = {_toml(v)}' for k, v in doc.items()) + "\n"
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=list(HealthCheck))
+@given(documents())
+def test_cli_rejects_bad_documents_with_one_line_and_writes_nothing(tmp_path_factory, doc):
+    """Through `cooplift run` (in process): exit 2, one line on stderr, no output directory.
+    (Accepted documents are not run here: each would simulate up to its t_final.)"""
+    try:
+        cl.scenario.from_dict(doc, "s.toml")
+        return
+    except ScenarioError:
+        pass
+    text = _document_text(doc)
+    try:   # the text must stand for a rejected document too (or not parse at all)
+        cl.scenario.from_dict(tomllib.loads(text), "s.toml")
+        return
+    except (ScenarioError, tomllib.TOMLDecodeError):
+        pass
+    tmp = tmp_path_factory.mktemp("fuzz")
+    f = tmp / "s.toml"
+    f.write_text(text)
+    r = CliRunner().invoke(app, ["run", str(f), "--out", str(tmp / "out")])
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert not (tmp / "out").exists()
+
+
+@pytest.mark.parametrize("doc", [{"agents": []}, {"agents": [{}]}, {}])
+def test_empty_documents_name_the_missing_field(doc):
+    with pytest.raises(ScenarioError, match=r"^s\.toml: agents"):
+        cl.scenario.from_dict(doc, "s.toml")
