@@ -5,10 +5,10 @@ field; nothing raises an unhandled exception and a rejected run writes no file."
 import copy
 import math
 import re
-import tomllib
 
 import numpy as np
 import pytest
+import tomllib
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner

@@ -4,6 +4,7 @@ differentiator, determinism, and one-line errors for the new scenario blocks."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -243,9 +244,10 @@ def _noisy(seed):
 def test_same_seed_is_bit_identical_in_one_process_and_across_processes(tmp_path):
     a, b = cl.simulate(_noisy(5)), cl.simulate(_noisy(5))
     assert np.array_equal(a.states, b.states)
-    code = ("import numpy as np, cooplift as cl, sys; sys.path.insert(0, %r); "
-            "from test_robustness import _noisy; np.save(%r, cl.simulate(_noisy(5)).states)"
-            % (str(__import__("pathlib").Path(__file__).parent), str(tmp_path / "y.npy")))
+    here = str(Path(__file__).parent)
+    code = (f"import numpy as np, cooplift as cl, sys; sys.path.insert(0, {here!r}); "
+            f"from test_robustness import _noisy; "
+            f"np.save({str(tmp_path / 'y.npy')!r}, cl.simulate(_noisy(5)).states)")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=600)
     assert np.array_equal(np.load(tmp_path / "y.npy"), a.states)
 
@@ -308,7 +310,8 @@ def test_cli_prints_the_disconnection_warning_on_one_line(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text(src.replace("t_final = 30.0", "t_final = 3.0"))
     r = subprocess.run([sys.executable, "-m", "cooplift", "run", str(f), "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, timeout=600)
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=600,
+                       check=False)
     assert r.returncode == 0, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("warning: faults: after link 1-2 drops")
@@ -338,7 +341,8 @@ def test_cli_exits_1_on_a_non_positive_vertical_force_and_keeps_the_trajectory(t
     f = tmp_path / "s.toml"
     f.write_text(src.replace('form = "corrected"', 'form = "printed"'))
     r = subprocess.run([sys.executable, "-m", "cooplift", "run", str(f), "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, timeout=600)
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=600,
+                       check=False)
     assert r.returncode == 1
     assert "run stopped at t = 0.7460 s: agent 1: the commanded vertical force" in r.stderr
     assert "F_cmd = -" in r.stderr and "Traceback" not in r.stderr
