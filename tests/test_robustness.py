@@ -50,8 +50,8 @@ def test_wind_is_constant_plus_one_minus_cosine_gust():
     p, _ = build(sc)
     for t in (0.0, 11.99, 12.5, 13.0, 13.7, 14.01, 20.0):
         s = 0.5 * (1 - np.cos(2 * np.pi * (t - 12.0) / 2.0)) if 12.0 <= t <= 14.0 else 0.0
-        assert dist.wind(t, p) == pytest.approx((1.0, 4.0 * s, 0.0), abs=1e-12)
-    assert dist.wind(13.0, p)[1] == pytest.approx(4.0)   # the peak, mid-gust
+        assert dist.wind(t, p.dist, p.n) == pytest.approx((1.0, 4.0 * s, 0.0), abs=1e-12)
+    assert dist.wind(13.0, p.dist, p.n)[1] == pytest.approx(4.0)   # the peak, mid-gust
 
 
 # ----------------------------------------------------------------------- actuator limits
@@ -59,7 +59,7 @@ def test_wind_is_constant_plus_one_minus_cosine_gust():
 def test_saturation_keeps_limits_and_its_rate_matches_finite_differences():
     sc = cl.load_scenario("robustness/limits")
     p, _ = build(sc)
-    T_max, tan_tilt = p.limits
+    T_max, tan_tilt = p.dist[dist.D_LIMITS:dist.D_LIMITS + 2]
     rng = np.random.default_rng(3)
     flags_seen = set()
     for _ in range(200):
@@ -67,13 +67,13 @@ def test_saturation_keeps_limits_and_its_rate_matches_finite_differences():
         F1 = tuple(rng.normal(0, 20, 3))
         if F[2] <= 0.5:
             continue
-        Fs, F1s, flags = dist.saturate(F, F1, p)
+        Fs, F1s, flags = dist.saturate(F, F1, p.dist)
         flags_seen.add(flags)
         assert np.linalg.norm(Fs) <= T_max * (1 + 1e-12)
         assert np.hypot(Fs[0], Fs[1]) <= tan_tilt * Fs[2] * (1 + 1e-12)
         h = 1e-6   # central difference along F1, where the active limits do not change
-        Fp, _, fp = dist.saturate(tuple(np.add(F, h * np.array(F1))), F1, p)
-        Fm, _, fm = dist.saturate(tuple(np.subtract(F, h * np.array(F1))), F1, p)
+        Fp, _, fp = dist.saturate(tuple(np.add(F, h * np.array(F1))), F1, p.dist)
+        Fm, _, fm = dist.saturate(tuple(np.subtract(F, h * np.array(F1))), F1, p.dist)
         if fp == flags == fm:
             assert np.allclose((np.array(Fp) - Fm) / (2 * h), F1s, rtol=1e-5, atol=1e-5)
     assert flags_seen == {0, 1, 2, 3}

@@ -11,8 +11,12 @@ spectra's shaping filters, at a fixed sample rate, and read in the right-hand si
 interpolation, so every RK4 stage sees one well-defined function of time and a seed gives
 bit-identical runs.
 
-Compiled helpers take the parameter record ``p`` (system.Params) and return tuples; all of them
-are no-ops for a scenario without the corresponding block, so thesis runs are unchanged.
+Everything the right-hand side needs travels in ONE float array, ``Params.dist`` (layout
+below, built by :func:`pack`): each array field of the parameter record costs reference counting
+wherever the record is used in the compiled loop (12 more array fields slowed the thesis runs by
+35-58 %, measured with unused fields). The compiled helpers read it and return tuples; with
+the neutral values :func:`pack` writes by default they are exact no-ops, so thesis runs are
+unchanged.
 """
 
 from __future__ import annotations
@@ -25,40 +29,83 @@ from . import vec3 as v3
 
 # Saturation flags (logged as the per-agent signal "saturated")
 SAT_THRUST, SAT_TILT = 1, 2
-# Columns of Params.faults (one row per agent)
-FAULT_LOSS_TIME, FAULT_LOSS, FAULT_DETACH_TIME = 0, 1, 2
-NO_FAULT = (np.inf, 0.0, np.inf)
+# Layout of Params.dist: a header of scalars, then one row per agent and one for the payload
+# [drag c, thrust-loss time, lost fraction, detach time], then the Dryden samples (K_w, 3), the
+# sensor noise (K_s, N, 6: velocity, contact force) and the link drops (K_l rows of a time
+# and the N x N Laplacian after the drop), each block flattened.
+D_WIND, D_GUST, D_TURB_DT, D_LIMITS, D_NOISE_DT, D_LEVANT, D_SENSE, D_FRATE = 0, 3, 8, 9, 11, 12, 13, 14
+D_NTURB, D_NNOISE, D_NDROPS, HEADER = 15, 16, 17, 18
+A_DRAG, A_LOSS_TIME, A_LOSS, A_DETACH, A_COLS = 0, 1, 2, 3, 4
+NO_FAULT = (0.0, np.inf, 0.0, np.inf)
+
+
+def pack(n, wind_mean=(0.0, 0.0, 0.0), gust=(0.0, 1.0, 0.0, 0.0, 0.0), turb_dt=1.0,
+         limits=(np.inf, np.inf), noise_dt=1.0, levant_L=1.0, sense_on=0, f_rate_mode=0,
+         rows=None, turb=None, noise=None, drops=()):
+    """Params.dist from its parts (defaults: neutral). ``gust`` = [start, duration, A (3)];
+    ``limits`` = [max thrust, tangent of max tilt]; ``rows`` (N + 1, A_COLS); ``turb`` (K, 3);
+    ``noise`` (K, N, 6); ``drops`` = [(time, Laplacian after it), ...] in time order."""
+    rows = np.tile(NO_FAULT, (n + 1, 1)) if rows is None else rows
+    turb = np.zeros((1, 3)) if turb is None else turb
+    noise = np.zeros((1, n, 6)) if noise is None else noise
+    head = [*wind_mean, *gust, turb_dt, *limits, noise_dt, levant_L, sense_on, f_rate_mode,
+            turb.shape[0], noise.shape[0], len(drops)]
+    laps = [np.concatenate([[t], np.ravel(L)]) for t, L in drops]
+    return np.concatenate([head, np.ravel(rows), np.ravel(turb), np.ravel(noise), *laps])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def agent_row(d, i, col):
+    """Column ``col`` of agent i's row (i = N: the payload's)."""
+    return d[HEADER + A_COLS * i + col]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _turb_at(d, n):
+    return HEADER + A_COLS * (n + 1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def noise_at(d, n):
+    """Offset of the sensor-noise block."""
+    return _turb_at(d, n) + 3 * int(d[D_NTURB])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _drops_at(d, n):
+    return noise_at(d, n) + 6 * n * int(d[D_NNOISE])
 
 
 # ------------------------------------------------------------------------------------ wind
 
-@njit(cache=True, error_model="numpy")
-def wind(t, p):
+@njit(cache=True, error_model="numpy", inline="always")
+def wind(t, d, n):
     """Wind velocity w(t) (m/s): constant + 1-cos gust + Dryden turbulence (linear interp.).
 
-    The gust row is [start, duration, A_x, A_y, A_z]: w_g = A (1 - cos(2 pi (t - start) /
+    The gust is [start, duration, A_x, A_y, A_z]: w_g = A (1 - cos(2 pi (t - start) /
     duration)) / 2 inside its window, zero outside (MIL-F-8785C discrete gust).
     """
-    w0, g = p.wind_mean, p.gust
+    g = D_GUST
     s = 0.0
-    tau = t - g[0]
-    if 0.0 <= tau <= g[1]:
-        s = 0.5 * (1.0 - np.cos(2.0 * np.pi * tau / g[1]))
-    u = (w0[0] + s * g[2], w0[1] + s * g[3], w0[2] + s * g[4])
-    K = p.turb.shape[0]
-    x = t / p.turb_dt
+    tau = t - d[g]
+    if 0.0 <= tau <= d[g + 1]:
+        s = 0.5 * (1.0 - np.cos(2.0 * np.pi * tau / d[g + 1]))
+    K = int(d[D_NTURB])
+    x = t / d[D_TURB_DT]
     k = min(max(int(np.floor(x)), 0), K - 2) if K > 1 else 0
     a = min(max(x - k, 0.0), 1.0) if K > 1 else 0.0
-    T = p.turb
-    k1 = min(k + 1, K - 1)
-    return (u[0] + (1.0 - a) * T[k, 0] + a * T[k1, 0],
-            u[1] + (1.0 - a) * T[k, 1] + a * T[k1, 1],
-            u[2] + (1.0 - a) * T[k, 2] + a * T[k1, 2])
+    b0 = _turb_at(d, n) + 3 * k
+    b1 = _turb_at(d, n) + 3 * min(k + 1, K - 1)
+    return (d[D_WIND] + s * d[g + 2] + (1.0 - a) * d[b0] + a * d[b1],
+            d[D_WIND + 1] + s * d[g + 3] + (1.0 - a) * d[b0 + 1] + a * d[b1 + 1],
+            d[D_WIND + 2] + s * d[g + 4] + (1.0 - a) * d[b0 + 2] + a * d[b1 + 2])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def drag(c, w, v):
     """Quadratic aerodynamic drag c |w - v| (w - v) (N) on a body of velocity v in wind w."""
+    if c == 0.0:   # no [wind] block: skip the square root on the thesis runs
+        return (0.0, 0.0, 0.0)
     r = v3.sub(w, v)
     return v3.scale(c * v3.norm(r), r)
 
@@ -126,13 +173,14 @@ def dryden_variance(sigma, scale, airspeed):
 
 # ---------------------------------------------------------------------------- actuator limits
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _tilt_limit(F, F1, tan_max):
     """Scale the horizontal part of F so that its tilt from e3 is at most atan(tan_max),
     keeping F_z, and the time derivative of that map along F1."""
-    h = np.sqrt(F[0] * F[0] + F[1] * F[1])
-    if not h > tan_max * F[2]:
+    h2 = F[0] * F[0] + F[1] * F[1]
+    if not h2 > (tan_max * F[2]) ** 2:   # squares: no root unless the limit is active
         return F, F1, False
+    h = np.sqrt(h2)
     c = tan_max * F[2] / h
     u = (F[0] / h, F[1] / h)
     hd = u[0] * F1[0] + u[1] * F1[1]
@@ -141,19 +189,20 @@ def _tilt_limit(F, F1, tan_max):
             (cd * F[0] + c * F1[0], cd * F[1] + c * F1[1], F1[2]), True)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _norm_limit(F, F1, T_max):
     """Scale F to norm at most T_max, and the time derivative of that map along F1."""
-    n = v3.norm(F)
-    if not n > T_max:
+    n2 = v3.dot(F, F)
+    if not n2 > T_max * T_max:
         return F, F1, False
+    n = np.sqrt(n2)
     u = v3.scale(1.0 / n, F)
     return (v3.scale(T_max, u),
             v3.scale(T_max / n, v3.sub(F1, v3.scale(v3.dot(u, F1), u))), True)
 
 
-@njit(cache=True, error_model="numpy")
-def saturate(F, F1, p):
+@njit(cache=True, error_model="numpy", inline="always")
+def saturate(F, F1, d):
     """Commanded force within the actuator limits: tilt at most ``max_tilt``, then thrust at
     most ``max_thrust`` (direction kept); with the exact rate of the saturated command, so the
     desired-angle rates (3.6)-(3.7) stay exact. Returns (F, F', flags SAT_THRUST | SAT_TILT).
@@ -162,10 +211,10 @@ def saturate(F, F1, p):
     """
     flags = 0
     if F[2] > 0.0:
-        F, F1, tilted = _tilt_limit(F, F1, p.limits[1])
+        F, F1, tilted = _tilt_limit(F, F1, d[D_LIMITS + 1])
         if tilted:
             flags += SAT_TILT
-    F, F1, capped = _norm_limit(F, F1, p.limits[0])
+    F, F1, capped = _norm_limit(F, F1, d[D_LIMITS])
     if capped:
         flags += SAT_THRUST
     return F, F1, flags
@@ -173,25 +222,26 @@ def saturate(F, F1, p):
 
 # ------------------------------------------------------------------------------------ faults
 
-@njit(cache=True, error_model="numpy")
-def thrust_factor(t, p, i):
+@njit(cache=True, error_model="numpy", inline="always")
+def thrust_factor(t, d, i):
     """Fraction of its commanded thrust agent i still produces (1 - loss after the fault)."""
-    row = p.faults[i]
-    return 1.0 - row[FAULT_LOSS] if t >= row[FAULT_LOSS_TIME] else 1.0
+    return 1.0 - agent_row(d, i, A_LOSS) if t >= agent_row(d, i, A_LOSS_TIME) else 1.0
 
 
-@njit(cache=True, error_model="numpy")
-def attached(t, p, i):
+@njit(cache=True, error_model="numpy", inline="always")
+def attached(t, d, i):
     """1.0 while agent i's contact transmits force, 0.0 after a contact-detach fault."""
-    return 1.0 if t < p.faults[i, FAULT_DETACH_TIME] else 0.0
+    return 1.0 if t < agent_row(d, i, A_DETACH) else 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def laplacian_at(t, p):
-    """The consensus Laplacian in force at t: the initial one until the first link drop, then
-    the one after the latest drop (precomputed in scenario.build)."""
+@njit(cache=True, error_model="numpy", inline="always")
+def laplacian_index(t, d, n):
+    """Offset in d of the consensus Laplacian (N x N, row by row) after the latest link drop
+    before t, or -1 for the initial one (Params.laplacian)."""
     k = -1
-    for j in range(p.lap_times.size):
-        if t >= p.lap_times[j]:
-            k = j
-    return p.laplacian if k < 0 else p.lap_after[k]
+    b = _drops_at(d, n)
+    for j in range(int(d[D_NDROPS])):
+        row = b + j * (1 + n * n)
+        if t >= d[row]:
+            k = row + 1
+    return k

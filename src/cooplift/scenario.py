@@ -693,57 +693,49 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
 
 
 def _robustness_params(sc: Scenario, L: np.ndarray) -> dict:
-    """Params fields of the wind, sensing, limits and faults blocks (neutral without them);
-    random sequences seeded by simulation.seed, one stream each."""
+    """Params.dist and n_extra of the wind, sensing, limits and faults blocks (neutral without
+    them); random sequences seeded by simulation.seed, one stream each."""
     from . import disturbances as dist, sensing  # noqa: PLC0415
     from .graph import link_dropped  # noqa: PLC0415
 
     n, sim = sc.n, sc.simulation
     w, se, lim = sc.wind, sc.sensing, sc.limits
-    out = dict(wind_mean=np.zeros(3), gust=np.array([0.0, 1.0, 0.0, 0.0, 0.0]),
-               turb=np.zeros((1, 3)), turb_dt=1.0, drag=np.zeros(n + 1),
-               limits=np.array([np.inf, np.inf]), faults=np.tile(dist.NO_FAULT, (n, 1)),
-               lap_times=np.zeros(0), lap_after=np.zeros((0, n, n)), sense_on=0,
-               noise=np.zeros((1, n, 6)), noise_dt=1.0, n_extra=0, levant_L=1.0,
-               f_rate_mode=sensing.FRATE_EXACT)
+    parts, n_extra = {}, 0
+    rows = np.tile(dist.NO_FAULT, (n + 1, 1))
     if w is not None:
-        out.update(wind_mean=np.array(w.mean, dtype=float),
-                   drag=np.array([w.drag] * n + [w.payload_drag]))
+        rows[:, dist.A_DRAG] = [w.drag] * n + [w.payload_drag]
+        parts["wind_mean"] = w.mean
         if w.gust is not None:
-            out["gust"] = np.array([w.gust.start, w.gust.duration, *w.gust.amplitude])
+            parts["gust"] = [w.gust.start, w.gust.duration, *w.gust.amplitude]
         if w.turbulence is not None:
             tu = w.turbulence
             dt = 1.0 / tu.rate
-            out["turb"] = dist.dryden_samples(tu.intensity, tu.scale, tu.airspeed, dt,
-                                              int(np.floor(sim.t_final / dt)) + 2,
-                                              np.random.default_rng([sim.seed, 1]))
-            out["turb_dt"] = dt
+            parts.update(turb_dt=dt, turb=dist.dryden_samples(
+                tu.intensity, tu.scale, tu.airspeed, dt, int(np.floor(sim.t_final / dt)) + 2,
+                np.random.default_rng([sim.seed, 1])))
     if se is not None:
         dt = 1.0 / se.rate
-        out.update(sense_on=1, noise_dt=dt, noise=sensing.noise_samples(
+        parts.update(sense_on=1, noise_dt=dt, noise=sensing.noise_samples(
             se.velocity_noise, se.force_noise, n, sim.t_final, dt,
             np.random.default_rng([sim.seed, 2])))
         if se.differentiator is not None:
-            out.update(n_extra=sensing.DIFF_STATES * n, levant_L=se.differentiator.lipschitz,
-                       f_rate_mode=sensing.FRATE_LEVANT if se.differentiator.use == "levant"
-                       else sensing.FRATE_EXACT)
+            n_extra = sensing.DIFF_STATES * n
+            parts.update(levant_L=se.differentiator.lipschitz, f_rate_mode=(
+                sensing.FRATE_LEVANT if se.differentiator.use == "levant"
+                else sensing.FRATE_EXACT))
     if lim is not None:
-        out.update(limits=np.array(
-            [lim.max_thrust or np.inf, np.tan(lim.max_tilt) if lim.max_tilt else np.inf]))
-    drops = sorted((f for f in sc.faults if f.kind == "link_drop"), key=lambda f: f.time)
-    laps = []
-    for f in drops:
-        laps.append(link_dropped(laps[-1] if laps else L, *f.link))
-    out.update(lap_times=np.array([f.time for f in drops]),
-               lap_after=np.array(laps).reshape(len(drops), n, n))
+        parts["limits"] = [lim.max_thrust or np.inf,
+                           np.tan(lim.max_tilt) if lim.max_tilt else np.inf]
+    drops, lap = [], L
+    for f in sorted((f for f in sc.faults if f.kind == "link_drop"), key=lambda f: f.time):
+        lap = link_dropped(lap, *f.link)
+        drops.append((f.time, lap))
     for f in sc.faults:
-        i = (f.agent or 0) - 1
         if f.kind == "thrust_loss":
-            out["faults"][i, dist.FAULT_LOSS_TIME] = f.time
-            out["faults"][i, dist.FAULT_LOSS] = f.fraction
+            rows[f.agent - 1, [dist.A_LOSS_TIME, dist.A_LOSS]] = f.time, f.fraction
         elif f.kind == "detach":
-            out["faults"][i, dist.FAULT_DETACH_TIME] = f.time
-    return out
+            rows[f.agent - 1, dist.A_DETACH] = f.time
+    return {"dist": dist.pack(n, rows=rows, drops=drops, **parts), "n_extra": n_extra}
 
 
 def warnings_of(sc: Scenario) -> list[str]:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import disturbances as dist
+
 LAMBDA_0, LAMBDA_1 = 1.1, 1.5
 DIFF_STATES = 6                 # per agent: z0 and z1, 3 components each
 FRATE_EXACT, FRATE_LEVANT = 0, 1
@@ -32,36 +34,23 @@ def noise_samples(velocity_std, force_std, n_agents, t_final, dt, rng):
     return rng.standard_normal((k, n_agents, 6)) * std
 
 
-@njit(cache=True, error_model="numpy")
-def _noise(t, p, i, c):
-    k = min(max(int(np.floor(t / p.noise_dt)), 0), p.noise.shape[0] - 1)
-    return (p.noise[k, i, c], p.noise[k, i, c + 1], p.noise[k, i, c + 2])
+@njit(cache=True, error_model="numpy", inline="always")
+def measured(t, d, n, i, c, x):
+    """Agent i's measurement of x (tuple): truth plus its noise channels c:c+3 (0: velocity
+    (m/s), 3: contact force (N)) of the current sample; x itself without [sensing]."""
+    if d[dist.D_SENSE] == 0.0:
+        return x
+    k = min(max(int(np.floor(t / d[dist.D_NOISE_DT])), 0), int(d[dist.D_NNOISE]) - 1)
+    b = dist.noise_at(d, n) + 6 * (n * k + i) + c
+    return (x[0] + d[b], x[1] + d[b + 1], x[2] + d[b + 2])
 
 
-@njit(cache=True, error_model="numpy")
-def velocity(t, p, i, v):
-    """Agent i's measured velocity x_i' + noise (m/s)."""
-    if p.sense_on == 0:
-        return v
-    n = _noise(t, p, i, 0)
-    return (v[0] + n[0], v[1] + n[1], v[2] + n[2])
-
-
-@njit(cache=True, error_model="numpy")
-def force(t, p, i, f):
-    """Agent i's measured contact force f_i + noise (N)."""
-    if p.sense_on == 0:
-        return f
-    n = _noise(t, p, i, 3)
-    return (f[0] + n[0], f[1] + n[1], f[2] + n[2])
-
-
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sign(x):
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def levant_rates(y, k, f, L, dydt):
     """Rates of the differentiator states y[k:k+6] = [z0, z1] driven by the signal f (tuple),
     written to dydt[k:k+6]; returns the estimate z1 of f'."""

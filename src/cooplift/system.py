@@ -211,23 +211,10 @@ class Params(NamedTuple):
     arm_gain: np.ndarray      # (N,) K_i of (6.52) (m/(N s))
     arm_column: int           # third coordinate of the partial inverse (6.53), index in q
     arm_threshold: float      # smallest admissible sigma_min of (6.53) (m/rad)
-    # beyond the thesis (disturbances.py, sensing.py); inactive unless the scenario sets them
-    wind_mean: np.ndarray     # (3,) constant wind (m/s)
-    gust: np.ndarray          # (5,) 1-cos gust: start (s), duration (s), amplitude (3) (m/s)
-    turb: np.ndarray          # (K, 3) Dryden samples (m/s), linearly interpolated
-    turb_dt: float            # their interval (s)
-    drag: np.ndarray          # (N + 1,) drag coefficients c = rho C_D A / 2, agents then payload
-    #                           (zero without a [wind] block: no drag, no wind)
-    limits: np.ndarray        # (2,) maximum thrust (N), tangent of the maximum tilt (inf: none)
-    faults: np.ndarray        # (N, 3) thrust-loss time (s), lost fraction, detach time (s)
-    lap_times: np.ndarray     # (K,) times of consensus link drops (s)
-    lap_after: np.ndarray     # (K, N, N) Laplacian after each drop
-    sense_on: int             # 1: controllers see noisy measurements
-    noise: np.ndarray         # (K, N, 6) noise per sensor sample: velocity, contact force
-    noise_dt: float           # sensor sample interval (s)
+    # beyond the thesis: wind, sensing, limits, faults in ONE array (disturbances.pack), its
+    # layout in disturbances.py; neutral unless the scenario sets them
+    dist: np.ndarray
     n_extra: int              # states after the payload: Levant differentiator, 6 per agent
-    levant_L: float           # its Lipschitz bound L on f_i'' (N/s^2)
-    f_rate_mode: int          # sensing.FRATE_EXACT | FRATE_LEVANT: f_i' the geometric law uses
 
 
 def agent_param(p: Params, name: str) -> np.ndarray:
@@ -317,7 +304,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP],
                           _get3(sig, i * NS_AGENT + S_Z))
     df = v3.mv(K, v3.sub(v, v_c))
-    if p.f_rate_mode == sense.FRATE_LEVANT:   # f' estimated from measured forces instead
+    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:   # f' estimated from measured forces
         df = _get3(sig, i * NS_AGENT + S_FRE)
     jerk = v3.lin3(T1 / m, b3, T / m, v3.mv(R, v3.cross(Omega, E3)), -1.0 / m, df)
     # Second derivative of the setpoint: squeeze, plus (s lift) differentiated twice; with an
@@ -325,9 +312,10 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     lift2 = 0.0
     if p.law == LAW_ADAPTIVE:
         consensus = 0.0
-        Lap = dist.laplacian_at(t, p)
-        for j in range(n):
-            consensus += Lap[i, j] * sig[j * NS_AGENT + S_MH1]
+        kL = dist.laplacian_index(t, p.dist, n)
+        for j in range(n):   # the Laplacian in force (link drops), read in place: see evaluate
+            L_ij = p.laplacian[i, j] if kL < 0 else p.dist[kL + n * i + j]
+            consensus += L_ij * sig[j * NS_AGENT + S_MH1]
         lift2 = g * A[i, P_GAIN] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
     f_d2 = (sq2[0], sq2[1], sq2[2] + sh2[0] * lift + 2.0 * sh1[0] * lift1 + sh[0] * lift2)
     F2 = commanded_force(Gamma, jerk, v_d2, f_d2, 0.0, g)
@@ -459,21 +447,22 @@ def evaluate(t, y, p, dydt, sig, status, log):
         _manipulators(y, p, dydt, sig, status, log, v_d, s, s1)
         return
 
-    w = dist.wind(t, p)
-    Lap = dist.laplacian_at(t, p)
+    D = p.dist
+    w = dist.wind(t, D, n)
+    kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
         b, o = i * na, i * NS_AGENT
         z = deformation(_get3(y, b + X), x_c, _at3(A, i, P_R))
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
-        f = v3.scale(dist.attached(t, p, i), f)   # 0 after a contact-detach fault
-        vm = sense.velocity(t, p, i, _get3(y, b + V))   # what the controllers see
+        f = v3.scale(dist.attached(t, D, i), f)   # 0 after a contact-detach fault
+        vm = sense.measured(t, D, n, i, 0, _get3(y, b + V))   # what the controllers see
         _put3(sig, o + S_VM, vm)
         if p.n_extra:
             _put3(sig, o + S_FRE, sense.levant_rates(
-                y, pay + PAYLOAD_STATES + sense.DIFF_STATES * i, sense.force(t, p, i, f),
-                p.levant_L, dydt))
+                y, pay + PAYLOAD_STATES + sense.DIFF_STATES * i, sense.measured(t, D, n, i, 3, f),
+                D[dist.D_LEVANT], dydt))
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
         fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
@@ -483,7 +472,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
-                consensus += Lap[i, j] * y[j * na + MHAT]
+                # read in place: an array passed to a helper costs reference counting here
+                L_ij = p.laplacian[i, j] if kL < 0 else D[kL + n * i + j]
+                consensus += L_ij * y[j * na + MHAT]
             dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, vm[2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
 
@@ -504,10 +495,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
         Gamma = _mat3(A, i, P_GAMMA)
         F = commanded_force(Gamma, _get3(sig, o + S_VM), v_d, f_d, m, g)
         F_raw = F
-        F, _, sat = dist.saturate(F, F, p)   # within the actuator limits (inf without)
-        eta = dist.thrust_factor(t, p, i)   # 1 - lost fraction after a thrust-loss fault
+        F, _, sat = dist.saturate(F, F, D)   # within the actuator limits (inf without)
+        eta = dist.thrust_factor(t, D, i)   # 1 - lost fraction after a thrust-loss fault
         # contact force minus drag (zero without wind): what the agent's translation (2.8) feels
-        f_ext = v3.sub(f, dist.drag(p.drag[i], w, v))
+        f_ext = v3.sub(f, dist.drag(dist.agent_row(D, i, dist.A_DRAG), w, v))
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
@@ -541,7 +532,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
-            _, F1, _ = dist.saturate(F_raw, F1, p)   # the rate of the saturated command
+            _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
@@ -588,15 +579,15 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _put3(sig, o + S_RD + 3 * r, Rd[r])
             sig[o + S_PSI] = psi_thesis(R, Rd)
             K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z))
-            f_rate = v3.scale(dist.attached(t, p, i), v3.mv(K, v3.sub(v, v_c)))
+            f_rate = v3.scale(dist.attached(t, D, i), v3.mv(K, v3.sub(v, v_c)))
             _put3(sig, o + S_FR, f_rate)
-            _put3(sig, o + S_FM, sense.force(t, p, i, f))
+            _put3(sig, o + S_FM, sense.measured(t, D, n, i, 3, f))
             _put3(sig, o + S_DRAG, v3.sub(f, f_ext))
             sig[o + S_SAT] = sat
             if not p.n_extra:
                 _put3(sig, o + S_FRE, (np.nan, np.nan, np.nan))
 
-    drag_c = dist.drag(p.drag[n], w, v_c)
+    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c)
     a_c = point_mass_acceleration(v3.add((fs0, fs1, fs2), drag_c), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
