@@ -106,3 +106,25 @@ def test_animation_has_one_frame_per_instant_and_follows_the_payload(tmp_path):
         last = im.convert("RGB").tobytes()
     assert first != last
     assert not list(tmp_path.glob("*.part*"))
+
+
+def test_interrupted_reproduce_leaves_only_complete_files(tmp_path):
+    import signal
+    import time
+
+    from PIL import Image
+
+    out = tmp_path / "r"
+    proc = subprocess.Popen([sys.executable, "-m", "cooplift", "reproduce", "--only",
+                             "3.2.2,4.1.3", "--out", str(out), "--jobs", "1"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600
+    while not list(out.glob("3.2.2/fig-*.png")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "interrupted" in stderr and "Traceback" not in stderr
+    assert not (out / "report.html").exists() and not list(out.rglob("*.part*"))
+    for png in out.rglob("*.png"):
+        with Image.open(png) as im:
+            im.load()   # a truncated file raises here

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -49,12 +50,13 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
     is still written), 2 for bad input (nothing is written)."""
     from .reproduce import run_to_dir
-    from .scenario import ScenarioError, load_scenario
+    from .scenario import ScenarioError, ScenarioWarning, load_scenario
 
     try:
         sc = load_scenario(scenario)
     except ScenarioError as e:
         _fail(str(e))
+    warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
     with _progress() as bar:
         task = bar.add_task(sc.name, total=1.0, info=f"{sc.simulation.t_final:g} s simulated")
         summary = run_to_dir(sc, out_dir, ("png", "pdf") if pdf else ("png",),
@@ -63,6 +65,8 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
         from .trajectory import Trajectory
 
         Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+    for w in summary.get("robustness", {}).get("warnings", []):
+        err.print(f"warning: {w}", markup=False, highlight=False, soft_wrap=True)
     claims = summary["claims"]
     npass = sum(c["status"] != "fail" for c in claims)
     timing = summary["timing"]
@@ -118,9 +122,14 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
                               markup=False, highlight=False)
             bar.advance(overall)
 
-        outcomes = rp.run_all(names, out_dir, jobs, formats, animate, done, progress)
-        bar.update(overall, description="report")
-        counts = rp.finish(outcomes, out_dir, formats)
+        try:
+            outcomes = rp.run_all(names, out_dir, jobs, formats, animate, done, progress)
+            bar.update(overall, description="report")
+            counts = rp.finish(outcomes, out_dir, formats)
+        except KeyboardInterrupt:   # files are renamed into place only when complete
+            for part in out_dir.rglob(".*.part*"):
+                part.unlink()
+            _fail(f"interrupted; the experiments finished so far are in {out_dir}", 130)
     total = sum(counts.values())
     out.print(f"{total - counts['fail']}/{total} claims hold ({counts['erratum']} documented "
               f"errata); report: {out_dir / 'report.html'}", markup=False, highlight=False)

@@ -46,36 +46,28 @@ _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 _FAST = {"arcp", "contract"}
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def rk4(y0, t0, dt, n_out, stride, p):
     """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
 
     Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
     row is the state just before the failing step and ``status`` = [code, agent, value, time].
+    The closed loop is called from one place and inlined there: passing the parameter record
+    to a separate function costs more than the right-hand side itself.
     """
     m = y0.size
     Y = np.empty((n_out, m))
     T = np.empty(n_out)
     status = np.zeros(4)
-    Y[0] = y0
+    sig = np.full(signal_size(p), np.nan)
+    K = np.empty((4, m))
+    ys = np.empty(m)
+    y_new = np.empty(m)
+    y = y0.copy()
+    Y[0] = y
     T[0] = t0
-    rows = _rk4_steps(y0.copy(), t0, dt, stride, p, Y, T, status,
-                      np.full(signal_size(p), np.nan), np.empty((4, m)), np.empty(m),
-                      np.empty(m))
-    return T, Y, rows, status
-
-
-# The stepping loop runs without reference counting (_nrt=False): the closed loop, inlined
-# here, is too large for numba's reference-count pruning, and the increments and decrements of
-# its array arguments took a fifth of the time. Everything is preallocated by rk4() above.
-@njit(cache=True, error_model="numpy", fastmath=_FAST, _nrt=False)
-def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
-    """Fill rows 1.. of ``Y``, ``T`` (see :func:`rk4`); returns the number of valid rows.
-    The closed loop is called from one place and inlined there: passing the parameter record
-    to a separate function costs more than the right-hand side itself."""
-    m = y.size
     t = t0
-    for k in range(1, Y.shape[0]):
+    for k in range(1, n_out):
         for _ in range(stride):
             for st in range(4):
                 h = _RK4_C[st] * dt
@@ -90,14 +82,12 @@ def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
             project(y_new, p)
             if not (np.isfinite(total) and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
-                return k
-            for j in range(m):
-                y[j] = y_new[j]
+                return T, Y, k, status
+            y[:] = y_new
             t += dt
-        for j in range(m):
-            Y[k, j] = y[j]
+        Y[k] = y
         T[k] = t0 + k * stride * dt
-    return Y.shape[0]
+    return T, Y, n_out, status
 
 
 # Dormand-Prince 5(4) tableau

@@ -17,7 +17,8 @@ State layout (float64, flat). Agent i occupies ``y[i*na : (i+1)*na]``:
 
 then the payload, ``y[N*na : N*na + 6]`` = [x_c (m), x_c' (m/s)] for a point mass; a rigid
 payload (Ch. 5) adds its attitude and rate, ``y[N*na : N*na + 13]`` = [x_c (m), x_c' (m/s),
-q = [q0, qv] (unit quaternion, scalar first, (5.1)), Omega_c (rad/s, inertial frame)].
+q = [q0, qv] (unit quaternion, scalar first, (5.1)), Omega_c (rad/s, inertial frame)]; then, with a
+Levant differentiator configured (sensing.py), six states per agent [z0 (3) (N), z1 (3) (N/s)].
 
 Aerial manipulators at the kinematic level (``plant = PLANT_AM_KINEMATIC``, Ch. 6) have their
 own agent layout, ``na = AM_STATES = 9``:
@@ -35,7 +36,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import disturbances as dist
 from . import references
+from . import sensing as sense
 from .control.allocation import attitude_rates, force_to_attitude
 from .control.attitude import pd_torque
 from .control import geometric as geo
@@ -123,10 +126,16 @@ AGENT_SIGNALS = (
     Signal("joint_angles", "rad", 2, "arm joint angles eta_1, eta_2"),
     Signal("arm_points", "m", 9, "joint 1, joint 2 and end effector, inertial (rows of 3)"),
     Signal("sigma_min", "m/rad", 1, "smallest singular value of the partial Jacobian (6.53)"),
-    Signal("f_rate", "N/s", 3, "contact-force rate f_i' (rigid payload)"),
+    Signal("f_rate", "N/s", 3, "exact contact-force rate f_i' = Hess P(z_i) z_i' (5.6)"),
     Signal("f_d_accel", "N/s^2", 3, "second time derivative of the setpoint f_i^d (5.21)"),
     Signal("z_tilde", "m", 3, "deformation error z_i^d - z_i, z_i^d = z(f_i^d) (5.4.1)"),
     Signal("xi_f", "m/s", 3, "xi_i = x_i' - v^d - Gamma_i (f_i^d - f_i) (5.18)"),
+    # disturbances, sensing, limits (disturbances.py, sensing.py); quadrotors only
+    Signal("v_meas", "m/s", 3, "measured velocity the controllers see (truth + noise)"),
+    Signal("f_meas", "N", 3, "measured contact force (truth + noise)"),
+    Signal("f_rate_est", "N/s", 3, "Levant differentiator's estimate of f_i' (NaN without)"),
+    Signal("drag", "N", 3, "aerodynamic drag on the agent c_i |w - x_i'| (w - x_i')"),
+    Signal("saturated", "1", 1, "actuator limit active: 1 thrust, 2 tilt, 3 both"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -144,6 +153,8 @@ TEAM_SIGNALS = (
     Signal("Omega_c", "rad/s", 3, "payload angular velocity, inertial frame (5.3)"),
     Signal("Omega_c_rate", "rad/s^2", 3, "payload angular acceleration, corrected (5.9)"),
     Signal("xi_c", "m/s", 3, "payload velocity error x_c' - v^d (5.23)"),
+    Signal("wind", "m/s", 3, "wind velocity w(t): constant + 1-cos gust + Dryden turbulence"),
+    Signal("drag_c", "N", 3, "aerodynamic drag on the payload"),
 )
 
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
@@ -195,6 +206,9 @@ G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
 S_F1, S_FD2, S_ZT, S_XIF = (AGENT_OFFSET[k] for k in ("f_rate", "f_d_accel", "z_tilde", "xi_f"))
 G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
     TEAM_OFFSET[k] for k in ("q_c", "q_v_e", "Omega_c", "Omega_c_rate", "xi_c"))
+S_VM, S_FM, S_FRE, S_DRAG, S_SAT = (
+    AGENT_OFFSET[k] for k in ("v_meas", "f_meas", "f_rate_est", "drag", "saturated"))
+G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
 
 
 class Params(NamedTuple):
@@ -236,6 +250,10 @@ class Params(NamedTuple):
     rigid: np.ndarray         # (1, NP_RIGID) rigid-payload parameters, columns RIGID_PARAMS
     fd_rate: int              # f^d' in u_i' of (5.19): FD_RATE_ZERO | FD_RATE_EXACT
     contact_torque: int       # TORQUE_NONE | TORQUE_FELT | TORQUE_CANCELLED (5.14)
+    # beyond the thesis: wind, sensing, limits, faults in ONE array (disturbances.pack), its
+    # layout in disturbances.py; neutral unless the scenario sets them
+    dist: np.ndarray
+    n_extra: int              # states after the payload: Levant differentiator, 6 per agent
 
 
 def agent_param(p: Params, name: str) -> np.ndarray:
@@ -253,7 +271,7 @@ def agent_states(attitude: int) -> int:
 @njit(cache=True, error_model="numpy")
 def state_size(p):
     """Length of the state vector."""
-    return p.n * p.na + (RIGID_STATES if p.payload == PAYLOAD_RIGID else PAYLOAD_STATES)
+    return p.n * p.na + (RIGID_STATES if p.payload == PAYLOAD_RIGID else PAYLOAD_STATES) + p.n_extra
 
 
 @njit(cache=True, error_model="numpy")
@@ -319,14 +337,18 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP],
                           _get3(sig, i * NS_AGENT + S_Z))
     df = v3.mv(K, v3.sub(v, v_c))
+    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:   # f' estimated from measured forces
+        df = _get3(sig, i * NS_AGENT + S_FRE)
     jerk = v3.lin3(T1 / m, b3, T / m, v3.mv(R, v3.cross(Omega, E3)), -1.0 / m, df)
     # Second derivative of the setpoint: squeeze, plus (s lift) differentiated twice; with an
     # adaptive estimate the lift's second derivative is g times that of M_hat.
     lift2 = 0.0
     if p.law == LAW_ADAPTIVE:
         consensus = 0.0
-        for j in range(n):
-            consensus += p.laplacian[i, j] * sig[j * NS_AGENT + S_MH1]
+        kL = dist.laplacian_index(t, p.dist, n)
+        for j in range(n):   # the Laplacian in force (link drops), read in place: see evaluate
+            L_ij = p.laplacian[i, j] if kL < 0 else p.dist[kL + n * i + j]
+            consensus += L_ij * sig[j * NS_AGENT + S_MH1]
         lift2 = g * A[i, P_GAIN] * (p.est_sign * (a[2] - v_d1[2]) - consensus)
     f_d2 = (sq2[0], sq2[1], sq2[2] + sh2[0] * lift + 2.0 * sh1[0] * lift1 + sh[0] * lift2)
     F2 = commanded_force(Gamma, jerk, v_d2, f_d2, 0.0, g)
@@ -545,6 +567,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
         q, Om = (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         Rc = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
+    D = p.dist
+    w = dist.wind(t, D, n)
+    kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
@@ -552,6 +577,14 @@ def evaluate(t, y, p, dydt, sig, status, log):
         r_i = _at3(A, i, P_R)
         z = deformation(_get3(y, b + X), x_c, v3.mv(Rc, r_i) if rigid else r_i)  # (5.5), (5.7)
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
+        f = v3.scale(dist.attached(t, D, i), f)   # 0 after a contact-detach fault
+        vm = sense.measured(t, D, n, i, 0, _get3(y, b + V))   # what the controllers see
+        _put3(sig, o + S_VM, vm)
+        if p.n_extra:
+            _put3(sig, o + S_FRE, sense.levant_rates(
+                y, pay + (RIGID_STATES if rigid else PAYLOAD_STATES) + sense.DIFF_STATES * i,
+                sense.measured(t, D, n, i, 3, f),
+                D[dist.D_LEVANT], dydt))
         _put3(sig, o + S_Z, z)
         _put3(sig, o + S_F, f)
         fs0, fs1, fs2 = fs0 + f[0], fs1 + f[1], fs2 + f[2]
@@ -561,8 +594,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
-                consensus += p.laplacian[i, j] * y[j * na + MHAT]
-            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, y[b + V + 2] - v_d[2], consensus)
+                # read in place: an array passed to a helper costs reference counting here
+                L_ij = p.laplacian[i, j] if kL < 0 else D[kL + n * i + j]
+                consensus += L_ij * y[j * na + MHAT]
+            dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, vm[2] - v_d[2], consensus)
         sig[o + S_MH1] = dM
 
     if rigid:
@@ -583,25 +618,31 @@ def evaluate(t, y, p, dydt, sig, status, log):
         f_d1 = (sq1[0], sq1[1], sq1[2] + s1 * lift + s * lift1)
         m, psi_des = A[i, P_M], A[i, P_PSI]
         Gamma = _mat3(A, i, P_GAMMA)
-        F = commanded_force(Gamma, v, v_d, f_d, m, g)
+        F = commanded_force(Gamma, _get3(sig, o + S_VM), v_d, f_d, m, g)
         if p.law == LAW_ATTITUDE:   # setpoints (5.21) from the payload state, force law (5.19)
             f_d, f_d1 = _get3(sig, o + S_FD), _get3(sig, o + S_FD1)
             # f^d' = 0 in u_i' is the shortcut at the end of 5.5.3
-            F = attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f, _get3(sig, o + S_F1), f_d,
+            F = attitude_force(_mat3(A, i, P_KF), Gamma, _get3(sig, o + S_VM), v_d, f,
+                               _get3(sig, o + S_F1), f_d,
                                f_d1 if p.fd_rate == FD_RATE_EXACT else ZERO3, m, g)[0]
+        F_raw = F
+        F, _, sat = dist.saturate(F, F, D)   # within the actuator limits (inf without)
+        eta = dist.thrust_factor(t, D, i)   # 1 - lost fraction after a thrust-loss fault
+        # contact force minus drag (zero without wind): what the agent's translation (2.8) feels
+        f_ext = v3.sub(f, dist.drag(dist.agent_row(D, i, dist.A_DRAG), w, v))
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
         if p.attitude == ATT_IDEAL:
-            F_app = F
+            F_app = v3.scale(eta, F)
             Phi = Phi_des
             Phi_des_dot = (0.0, 0.0, 0.0)
             tau = (0.0, 0.0, 0.0)
             F1 = (0.0, 0.0, 0.0)
-            a = translational_acceleration(F_app, f, m, g)
+            a = translational_acceleration(F_app, f_ext, m, g)
         elif p.attitude == ATT_GEOMETRIC:
             F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d = _geometric_agent(
-                t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
+                t, y, p, i, sig, dydt, status, v, f_ext, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
                 lift, lift1, Gamma, F, f_d1)
             Phi_des_dot = (np.nan, np.nan, np.nan)
             Phi = (0.0, 0.0, 0.0)
@@ -616,13 +657,14 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _fail(status, FZ_NONPOSITIVE, i, F[2])
             Phi = _get3(y, b + ATT)
             Phi_dot = _get3(y, b + ATT + 3)
-            F_app = applied_force(T, Phi)
-            a = translational_acceleration(F_app, f, m, g)
+            F_app = applied_force(eta * T, Phi)
+            a = translational_acceleration(F_app, f_ext, m, g)
             # Exact rate of the command, F' = -Gamma (x'' - v^d') + f^d', with x'' of the model:
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             if p.law == LAW_ATTITUDE:
                 F1 = _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1)
+            _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
@@ -679,8 +721,18 @@ def evaluate(t, y, p, dydt, sig, status, log):
                 _put3(sig, o + S_ZT, v3.sub(z_d, _get3(sig, o + S_Z)))
                 _put3(sig, o + S_XIF, attitude_force(_mat3(A, i, P_KF), Gamma, v, v_d, f,
                                                      f, f_d, f_d, m, g)[1])
+            if not rigid:   # the rigid payload's f_i' (with Omega_c x R_c r_i) is in already
+                K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z))
+                f_rate = v3.scale(dist.attached(t, D, i), v3.mv(K, v3.sub(v, v_c)))
+                _put3(sig, o + S_F1, f_rate)
+            _put3(sig, o + S_FM, sense.measured(t, D, n, i, 3, f))
+            _put3(sig, o + S_DRAG, v3.sub(f, f_ext))
+            sig[o + S_SAT] = sat
+            if not p.n_extra:
+                _put3(sig, o + S_FRE, (np.nan, np.nan, np.nan))
 
-    a_c = point_mass_acceleration((fs0, fs1, fs2), p.M_c, g)
+    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c)
+    a_c = point_mass_acceleration(v3.add((fs0, fs1, fs2), drag_c), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
@@ -691,6 +743,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
         if rigid:   # (3.13), (4.12) are about a point-mass payload
             sig[tb + G_V1] = sig[tb + G_V2] = np.nan
+        _put3(sig, tb + G_WIND, w)
+        _put3(sig, tb + G_DRAGC, drag_c)
 
 
 @njit(cache=True, error_model="numpy")
