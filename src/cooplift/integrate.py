@@ -41,33 +41,38 @@ _RK4_C = (0.0, 0.5, 0.5, 1.0)
 _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
-# Reciprocal and fused-multiply-add contraction only: no flag that assumes finite values,
-# since the integrators detect NaN and inf.
-_FAST = {"arcp", "contract"}
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def rk4(y0, t0, dt, n_out, stride, p):
     """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
 
     Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
     row is the state just before the failing step and ``status`` = [code, agent, value, time].
-    The closed loop is called from one place and inlined there: passing the parameter record
-    to a separate function costs more than the right-hand side itself.
     """
     m = y0.size
     Y = np.empty((n_out, m))
     T = np.empty(n_out)
     status = np.zeros(4)
-    sig = np.full(signal_size(p), np.nan)
-    K = np.empty((4, m))
-    ys = np.empty(m)
-    y_new = np.empty(m)
-    y = y0.copy()
-    Y[0] = y
+    Y[0] = y0
     T[0] = t0
+    rows = _rk4_steps(y0.copy(), t0, dt, stride, p, Y, T, status,
+                      np.full(signal_size(p), np.nan), np.empty((4, m)), np.empty(m),
+                      np.empty(m))
+    return T, Y, rows, status
+
+
+# The stepping loop runs without reference counting (_nrt=False, everything preallocated by
+# rk4 above): the closed loop inlined here is too large for numba's reference-count pruning,
+# and the increments and decrements of its array arguments took a fifth of the time. No
+# fastmath: "contract" fuses multiply-adds differently when this code is compiled fresh or
+# linked from numba's cache (3e-9 apart over a run), and the other flags bought nothing.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
+    """Fill rows 1.. of ``Y`` and ``T`` (see :func:`rk4`); returns the number of valid rows.
+    The closed loop is called from one place and inlined there: passing the parameter record
+    to a separate function costs more than the right-hand side itself."""
+    m = y.size
     t = t0
-    for k in range(1, n_out):
+    for k in range(1, Y.shape[0]):
         for _ in range(stride):
             for st in range(4):
                 h = _RK4_C[st] * dt
@@ -82,12 +87,14 @@ def rk4(y0, t0, dt, n_out, stride, p):
             project(y_new, p)
             if not (np.isfinite(total) and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
-                return T, Y, k, status
-            y[:] = y_new
+                return k
+            for j in range(m):
+                y[j] = y_new[j]
             t += dt
-        Y[k] = y
+        for j in range(m):
+            Y[k, j] = y[j]
         T[k] = t0 + k * stride * dt
-    return T, Y, n_out, status
+    return Y.shape[0]
 
 
 # Dormand-Prince 5(4) tableau
