@@ -105,3 +105,20 @@ def test_defaults_are_validated_like_given_values(tmp_path):
     p, _ = build(cl.load_scenario(f))
     Gamma = agent_param(p, "Gamma")
     assert Gamma.shape == (2, 3, 3) and (Gamma == 10 * np.eye(3)).all()
+
+
+def test_overrides_change_only_the_copy():
+    """apply_overrides copies the containers along each path and leaves its input as it was."""
+    import copy  # noqa: PLC0415
+    from cooplift.scenario import apply_overrides, read_document  # noqa: PLC0415
+
+    doc, _ = read_document("thesis/4.2.5")
+    before = copy.deepcopy(doc)
+    out = apply_overrides(doc, {"agents[*].mass": 0.9, "agents[1].mass_estimate": 0.7,
+                                "simulation.dt": 0.004, "wind.mean": [1.0, 0.0, 0.0]})
+    assert doc == before
+    assert [a["mass"] for a in out["agents"]] == [0.9, 0.9, 0.9]
+    assert out["agents"][1]["mass_estimate"] == 0.7 and out["simulation"]["dt"] == 0.004
+    assert out["wind"]["mean"] == [1.0, 0.0, 0.0] and out["payload"] == doc["payload"]
+    sc = cl.variant(cl.load_scenario("thesis/4.2.5"), {"agents[*].mass": 0.9})
+    assert [a.mass for a in sc.agents] == [0.9, 0.9, 0.9]

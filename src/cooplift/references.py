@@ -81,3 +81,12 @@ def evaluate_into(table, t, out):
             out[o + j] += v * s
             out[o + 3 + j] += v * s1
             out[o + 6 + j] += v * s2
+
+
+@njit(cache=True, error_model="numpy")
+def evaluate_grid(table, times, width):
+    """:func:`evaluate_into` at each of ``times``, one row of ``width`` values each."""
+    out = np.zeros((times.size, width))
+    for k in range(times.size):
+        evaluate_into(table, times[k], out[k])
+    return out

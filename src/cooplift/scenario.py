@@ -588,11 +588,7 @@ class Scenario(_Model):
         # (3.3)/(4.4): the squeeze setpoints cancel in x and y at all times.
         grid = np.linspace(0.0, self.simulation.t_final, 257)
         table = reference_table([(9 * i, a.squeeze) for i, a in enumerate(self.agents)])
-        out = np.empty(9 * n)
-        total = np.zeros((grid.size, 3))
-        for k, t in enumerate(grid):
-            references.evaluate_into(table, t, out)
-            total[k] = out.reshape(n, 9)[:, :3].sum(axis=0)
+        total = references.evaluate_grid(table, grid, 9 * n).reshape(-1, n, 9)[:, :, :3].sum(1)
         worst = np.abs(total).max(axis=0)
         if not rigid and worst[:2].max() > 1e-9:
             raise ValueError(
@@ -754,8 +750,12 @@ _STEP = re.compile(r"([A-Za-z_][A-Za-z_0-9]*)(?:\[(\*|\d+)\])?$")
 
 
 def apply_overrides(data: dict, overrides: dict) -> dict:
-    """Set values in a scenario document by path: ``a.b``, ``agents[0].mass``, ``agents[*].x``."""
-    data = copy.deepcopy(data)
+    """Set values in a scenario document by path: ``a.b``, ``agents[0].mass``, ``agents[*].x``.
+
+    ``data`` is left as it is: the containers along each path are copied and the rest is
+    shared with it (a sweep derives thousands of variants from one document).
+    """
+    data = dict(data)
     for path, value in overrides.items():
         targets = [data]
         steps = path.split(".")
@@ -771,11 +771,13 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
                     if last:
                         t[key] = copy.deepcopy(value)
                     else:
-                        nxt.append(t.setdefault(key, {}))
+                        t[key] = dict(t.get(key, {}))
+                        nxt.append(t[key])
                     continue
                 seq = t.get(key)
                 if not isinstance(seq, list):
                     raise ScenarioError(f"override {path}: '{key}' is not a list")
+                seq = t[key] = list(seq)
                 idx = range(len(seq)) if index == "*" else [int(index)]
                 for j in idx:
                     if j >= len(seq):
@@ -783,6 +785,7 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
                     if last:
                         seq[j] = copy.deepcopy(value)
                     else:
+                        seq[j] = dict(seq[j])
                         nxt.append(seq[j])
             targets = nxt
     return data
