@@ -2,6 +2,7 @@
 differentiator, determinism, and one-line errors for the new scenario blocks."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import pytest
 import cooplift as cl
 from cooplift import disturbances as dist
 from cooplift import sensing
+from cooplift.batch import simulate_batch
 from cooplift.scenario import ScenarioError, ScenarioWarning, build
 
 G = 9.81
@@ -241,15 +243,23 @@ def _noisy(seed):
     return sc
 
 
-def test_same_seed_is_bit_identical_in_one_process_and_across_processes(tmp_path):
+def test_same_seed_is_bit_identical_in_one_process_across_processes_and_in_a_batch(tmp_path):
+    """Same scenario and seed: the same bits twice here, in a child process that compiles
+    everything afresh (an empty numba cache) and in one that loads that cache, and in a
+    batch next to other seeds."""
     a, b = cl.simulate(_noisy(5)), cl.simulate(_noisy(5))
     assert np.array_equal(a.states, b.states)
     here = str(Path(__file__).parent)
-    code = (f"import numpy as np, cooplift as cl, sys; sys.path.insert(0, {here!r}); "
-            f"from test_robustness import _noisy; "
-            f"np.save({str(tmp_path / 'y.npy')!r}, cl.simulate(_noisy(5)).states)")
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=600)
-    assert np.array_equal(np.load(tmp_path / "y.npy"), a.states)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    for run in ("fresh", "cached"):
+        code = (f"import numpy as np, cooplift as cl, sys; sys.path.insert(0, {here!r}); "
+                f"from test_robustness import _noisy; "
+                f"np.save({str(tmp_path / run)!r}, cl.simulate(_noisy(5)).states)")
+        subprocess.run([sys.executable, "-c", code], check=True, timeout=900, env=env)
+        assert np.array_equal(np.load(tmp_path / f"{run}.npy"), a.states), run
+    batch = simulate_batch([_noisy(6), _noisy(5), _noisy(5)], [], every=1)
+    assert np.array_equal(batch.states[1], a.states) and np.array_equal(batch.states[2], a.states)
+    assert not np.array_equal(batch.states[0], a.states)
 
 
 def test_different_seed_gives_different_noise_and_turbulence():
