@@ -304,7 +304,10 @@ def test_contact_torque_is_felt_and_cancelled():
     cancelled = cl.simulate(cl.variant(base, {"attitude.contact_offset": [0, 0, -0.1]}))
     felt = cl.simulate(cl.variant(base, {"attitude.contact_offset": [0, 0, -0.1],
                                          "attitude.cancel_contact_torque": False}))
-    assert np.abs(cancelled.states - plain.states).max() < 1e-12
+    # (tau - tau_f) + tau_f is tau up to rounding, which 10 s of closed loop carry to 1e-10;
+    # felt, the offset moves the states by 0.36
+    assert np.abs(cancelled.states - plain.states).max() < 1e-9
+    assert np.abs(felt.states - plain.states).max() > 0.1
     assert np.abs(cancelled["torque"] - plain["torque"]).max() > 0.01   # it did cancel something
     # felt, the torque leaves a standing attitude error; cancelled, the error decays
     err = lambda r: np.abs(r["euler_error"][-1]).max()

@@ -34,7 +34,7 @@ SAT_THRUST, SAT_TILT = 1, 2
 # sensor noise (K_s, N, 6: velocity, contact force) and the link drops (K_l rows of a time
 # and the N x N Laplacian after the drop), each block flattened.
 D_WIND, D_GUST, D_TURB_DT, D_LIMITS, D_NOISE_DT, D_LEVANT, D_SENSE, D_FRATE = 0, 3, 8, 9, 11, 12, 13, 14
-D_NTURB, D_NNOISE, D_NDROPS, HEADER = 15, 16, 17, 18
+D_NTURB, D_NNOISE, D_NDROPS, D_ACTIVE, HEADER = 15, 16, 17, 18, 19
 A_DRAG, A_LOSS_TIME, A_LOSS, A_DETACH, A_COLS = 0, 1, 2, 3, 4
 NO_FAULT = (0.0, np.inf, 0.0, np.inf)
 
@@ -49,8 +49,13 @@ def pack(n, wind_mean=(0.0, 0.0, 0.0), gust=(0.0, 1.0, 0.0, 0.0, 0.0), turb_dt=1
     turb = np.zeros((1, 3)) if turb is None else turb
     noise = np.zeros((1, n, 6)) if noise is None else noise
     head = [*wind_mean, *gust, turb_dt, *limits, noise_dt, levant_L, sense_on, f_rate_mode,
-            turb.shape[0], noise.shape[0], len(drops)]
+            turb.shape[0], noise.shape[0], len(drops), 0.0]
     laps = [np.concatenate([[t], np.ravel(L)]) for t, L in drops]
+    # D_ACTIVE: 0 for the neutral record, and the closed loop then skips every hook (they are
+    # exact no-ops, but evaluating them costs a tenth of a thesis run)
+    head[D_ACTIVE] = float(bool(
+        any(wind_mean) or any(gust[2:]) or turb.any() or sense_on or np.isfinite(limits).any()
+        or drops or (rows != NO_FAULT).any()))
     return np.concatenate([head, np.ravel(rows), np.ravel(turb), np.ravel(noise), *laps])
 
 

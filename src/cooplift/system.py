@@ -568,8 +568,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
         Rc = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
     D = p.dist
-    w = dist.wind(t, D, n)
-    kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
+    hooks = D[dist.D_ACTIVE] != 0.0   # wind, sensing, limits or faults (disturbances.pack)
+    w = dist.wind(t, D, n) if hooks else ZERO3
+    kL = dist.laplacian_index(t, D, n) if hooks else -1   # the graph after link-drop faults
     # Contact forces (2.3)-(2.4) first: the payload and, through sig, each agent need them.
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
@@ -577,8 +578,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
         r_i = _at3(A, i, P_R)
         z = deformation(_get3(y, b + X), x_c, v3.mv(Rc, r_i) if rigid else r_i)  # (5.5), (5.7)
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
-        f = v3.scale(dist.attached(t, D, i), f)   # 0 after a contact-detach fault
-        vm = sense.measured(t, D, n, i, 0, _get3(y, b + V))   # what the controllers see
+        vm = _get3(y, b + V)
+        if hooks:
+            f = v3.scale(dist.attached(t, D, i), f)   # 0 after a contact-detach fault
+            vm = sense.measured(t, D, n, i, 0, vm)   # what the controllers see
         _put3(sig, o + S_VM, vm)
         if p.n_extra:
             _put3(sig, o + S_FRE, sense.levant_rates(
@@ -625,11 +628,12 @@ def evaluate(t, y, p, dydt, sig, status, log):
             F = attitude_force(_mat3(A, i, P_KF), Gamma, _get3(sig, o + S_VM), v_d, f,
                                _get3(sig, o + S_F1), f_d,
                                f_d1 if p.fd_rate == FD_RATE_EXACT else ZERO3, m, g)[0]
-        F_raw = F
-        F, _, sat = dist.saturate(F, F, D)   # within the actuator limits (inf without)
-        eta = dist.thrust_factor(t, D, i)   # 1 - lost fraction after a thrust-loss fault
-        # contact force minus drag (zero without wind): what the agent's translation (2.8) feels
-        f_ext = v3.sub(f, dist.drag(dist.agent_row(D, i, dist.A_DRAG), w, v))
+        F_raw, sat, eta, f_ext = F, 0, 1.0, f
+        if hooks:
+            F, _, sat = dist.saturate(F, F, D)   # within the actuator limits
+            eta = dist.thrust_factor(t, D, i)   # 1 - lost fraction after a thrust-loss fault
+            # contact force minus drag: what the agent's translation (2.8) feels
+            f_ext = v3.sub(f, dist.drag(dist.agent_row(D, i, dist.A_DRAG), w, v))
         cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
         T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
         Phi_des = (phi_d, theta_d, psi_des)
@@ -664,7 +668,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             if p.law == LAW_ATTITUDE:
                 F1 = _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1)
-            _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
+            if hooks:
+                _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
             J = _at3(A, i, P_J)
@@ -731,7 +736,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             if not p.n_extra:
                 _put3(sig, o + S_FRE, (np.nan, np.nan, np.nan))
 
-    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c)
+    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c) if hooks else ZERO3
     a_c = point_mass_acceleration(v3.add((fs0, fs1, fs2), drag_c), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
