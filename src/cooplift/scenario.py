@@ -524,10 +524,8 @@ class Scenario(_Model):
     @model_validator(mode="after")
     def _robustness(self):
         """Cross-field rules of the wind, sensing, limits and faults blocks."""
-        given = [k for k in ("wind", "sensing", "limits") if getattr(self, k) is not None]
-        given += ["faults"] if self.faults else []
-        if self.manipulator is not None and given:
-            raise ValueError(f"{given[0]}: not available for aerial manipulators ([manipulator])")
+        if self.manipulator is not None:
+            self._check_manipulator_robustness()
         geometric = self.attitude.loop == "geometric"
         if geometric and self.limits is not None:
             raise ValueError("limits: needs attitude.loop = 'pd' or 'ideal' (the geometric "
@@ -569,6 +567,24 @@ class Scenario(_Model):
             seen.add(key)
         return self
 
+    def _check_manipulator_robustness(self):
+        """What the kinematic-level aerial manipulators (6.52) refuse: the law sets end-effector
+        velocities, so no thrust, tilt, velocity sensor, force rate or drag on the arms exists."""
+        why = "aerial manipulators ([manipulator]) are driven at the kinematic level (6.52)"
+        if self.limits is not None:
+            raise ValueError(f"limits: {why}: no thrust or tilt is modelled; remove [limits]")
+        if self.wind is not None and "drag" in self.wind.model_fields_set and self.wind.drag:
+            raise ValueError(f"wind.drag: {why}: drag on the arms has no force balance to "
+                             "enter; only wind.payload_drag acts (on the payload)")
+        if self.sensing is not None and self.sensing.velocity_noise:
+            raise ValueError(f"sensing.velocity_noise: {why}: the law measures no velocity "
+                             "(x_i' is its own command); use force_noise")
+        if self.sensing is not None and self.sensing.differentiator is not None:
+            raise ValueError(f"sensing.differentiator: {why}: the law uses no force rate f_i'")
+        for k, f in enumerate(self.faults):
+            if f.kind == "thrust_loss":
+                raise ValueError(f"faults.{k}.kind: thrust_loss: {why}: no thrust is modelled")
+
     @model_validator(mode="after")
     def _consistent(self):
         n = len(self.agents)
@@ -576,11 +592,6 @@ class Scenario(_Model):
         if rigid and self.manipulator is not None:
             raise ValueError("payload.kind: aerial manipulators ([manipulator], Ch. 6) carry a "
                              "point-mass payload, not 'rigid'")
-        if self.manipulator is not None:
-            for name in ("wind", "sensing", "limits", "faults"):
-                if getattr(self, name):
-                    raise ValueError(f"{name}: not modelled for aerial manipulators "
-                                     "([manipulator], Ch. 6): remove one of the two")
         if rigid:
             self._check_rigid()
         elif self.control.law == "attitude":

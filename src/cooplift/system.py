@@ -130,7 +130,8 @@ AGENT_SIGNALS = (
     Signal("f_d_accel", "N/s^2", 3, "second time derivative of the setpoint f_i^d (5.21)"),
     Signal("z_tilde", "m", 3, "deformation error z_i^d - z_i, z_i^d = z(f_i^d) (5.4.1)"),
     Signal("xi_f", "m/s", 3, "xi_i = x_i' - v^d - Gamma_i (f_i^d - f_i) (5.18)"),
-    # disturbances, sensing, limits (disturbances.py, sensing.py); quadrotors only
+    # disturbances, sensing, limits (disturbances.py, sensing.py); aerial manipulators log
+    # v_meas (their commanded x_i', no velocity sensor) and f_meas, not the rest
     Signal("v_meas", "m/s", 3, "measured velocity the controllers see (truth + noise)"),
     Signal("f_meas", "N", 3, "measured contact force (truth + noise)"),
     Signal("f_rate_est", "N/s", 3, "Levant differentiator's estimate of f_i' (NaN without)"),
@@ -385,12 +386,19 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
     the sign the proof needs, or as printed by ``est_sign``); q_i' by the partial inverse
     (6.53)-(6.54), which moves only x_c, y_c and q[arm_column]. A partial Jacobian whose
     smallest singular value is below ``arm_threshold`` stops the run (SINGULAR_JACOBIAN).
+
+    Beyond the thesis (``p.dist``): the law sees the measured contact force (truth + noise),
+    the payload feels the true one; a detached contact transmits no force; link drops switch
+    the consensus Laplacian; wind drags the payload only (the arms are kinematic: no force
+    balance for a drag to enter; docs/thesis-notes.md).
     """
     n, na, g = p.n, p.na, p.g
-    A, P = p.agent, p.arm
+    A, P, D = p.agent, p.arm, p.dist
     pay = n * na
     tb = n * NS_AGENT
+    t = sig[tb + G_T]   # evaluate() has just stored this evaluation's time there
     x_c, v_c = _get3(y, pay), _get3(y, pay + 3)
+    kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
     col = p.arm_column
     fs = (0.0, 0.0, 0.0)
     for i in range(n):
@@ -398,17 +406,20 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
         x, j1, j2, c = am.kinematics(P, i, y, b + AM_Q, col)
         z = deformation(x, x_c, _at3(A, i, P_R))
         f = contact.force(p.contact_kind, A[i, P_CB], A[i, P_CP], z)
+        f = v3.scale(dist.attached(t, D, i), f)   # 0 after a contact-detach fault
         fs = v3.add(fs, f)
+        fm = sense.measured(t, D, n, i, 3, f)     # what the law (6.52) sees
         M_hat = y[b + AM_MHAT]
         lift = M_hat * g if p.law == LAW_ADAPTIVE else p.M_c / n * g
         sq, sq1 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3)
         f_d = (sq[0], sq[1], sq[2] + s * lift)
-        x_dot = am.ee_velocity(p.arm_gain[i], f_d, f, v_d)
+        x_dot = am.ee_velocity(p.arm_gain[i], f_d, fm, v_d)
         dM = 0.0
         if p.law == LAW_ADAPTIVE:
             consensus = 0.0
             for j in range(n):
-                consensus += p.laplacian[i, j] * y[j * na + AM_MHAT]
+                L_ij = p.laplacian[i, j] if kL < 0 else D[kL + n * i + j]
+                consensus += L_ij * y[j * na + AM_MHAT]
             dM = mass_estimate_rate(A[i, P_GAIN], p.est_sign, x_dot[2] - v_d[2], consensus)
         u, sigma = am.partial_inverse(c, x_dot)
         if not sigma >= p.arm_threshold:
@@ -445,7 +456,11 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
             _put3(sig, o + S_ARM + 3, j2)
             _put3(sig, o + S_ARM + 6, x)
             sig[o + S_SIG] = sigma
-    a_c = point_mass_acceleration(fs, p.M_c, g)
+            _put3(sig, o + S_FM, fm)
+            _put3(sig, o + S_VM, x_dot)   # no velocity sensor: the estimator uses the command
+    w = dist.wind(t, D, n)
+    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c)
+    a_c = point_mass_acceleration(v3.add(fs, drag_c), p.M_c, g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
@@ -454,6 +469,8 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
         _put3(sig, tb + G_AC, a_c)
         _put3(sig, tb + G_FS, fs)
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
+        _put3(sig, tb + G_WIND, w)
+        _put3(sig, tb + G_DRAGC, drag_c)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
