@@ -157,18 +157,17 @@ def test_constant_wind_on_the_payload_gives_the_predicted_steady_state(base, w, 
 
 # ------------------------------------------------------------------------------ refusals
 
+WHY = "aerial manipulators ([manipulator]) are driven at the kinematic level (6.52): "
 REFUSED = [
-    ({"limits": {"max_thrust": 20.0}}, "limits: aerial manipulators ([manipulator]) are driven "
-     "at the kinematic level (6.52): no thrust or tilt is modelled"),
+    ({"limits": {"max_thrust": 20.0}}, f"limits: {WHY}no thrust or tilt is modelled"),
     ({"faults": [{"kind": "thrust_loss", "time": 1.0, "agent": 1, "fraction": 0.3}]},
-     "faults.0.kind: thrust_loss: aerial manipulators"),
+     f"faults.0.kind: thrust_loss: {WHY}no thrust is modelled"),
     ({"wind": {"mean": [3.0, 0.0, 0.0], "drag": 0.03}},
-     "wind.drag: aerial manipulators ([manipulator]) are driven at the kinematic level (6.52): "
-     "drag on the arms has no force balance to enter"),
-    ({"sensing": {"velocity_noise": 0.02}}, "sensing.velocity_noise: aerial manipulators"),
+     f"wind.drag: {WHY}drag on the arms has no force balance to enter"),
+    ({"sensing": {"velocity_noise": 0.02}},
+     f"sensing.velocity_noise: {WHY}the law measures no velocity"),
     ({"sensing": {"differentiator": {"use": "exact"}}},
-     "sensing.differentiator: aerial manipulators ([manipulator]) are driven at the kinematic "
-     "level (6.52): the law uses no force rate"),
+     f"sensing.differentiator: {WHY}the law uses no force rate"),
 ]
 
 
