@@ -377,7 +377,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
 # (3.2.2: 41 ms against 29 ms per 10000 RK4 steps); as a call the aerial manipulators run 10000
 # RK4 steps in 27 ms.
 @njit(cache=True, error_model="numpy")
-def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
+def _manipulators(t, y, p, dydt, sig, status, log, v_d, s, s1):
     """Aerial manipulators at the kinematic level carrying the point-mass payload (6.46)-(6.54).
 
     End effector x_i = k(q_i) (6.13); contact force f_i (2.3)-(2.4); setpoint f_hat_i^d =
@@ -396,7 +396,6 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
     A, P, D = p.agent, p.arm, p.dist
     pay = n * na
     tb = n * NS_AGENT
-    t = sig[tb + G_T]   # evaluate() has just stored this evaluation's time there
     x_c, v_c = _get3(y, pay), _get3(y, pay + 3)
     kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
     col = p.arm_column
@@ -573,7 +572,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
     s, s1 = sh[0], sh1[0]
     share = p.M_c / n  # the equal share M_c/N of (3.2) and (4.18)
     if p.plant == PLANT_AM_KINEMATIC:
-        _manipulators(y, p, dydt, sig, status, log, v_d, s, s1)
+        _manipulators(t, y, p, dydt, sig, status, log, v_d, s, s1)
         return
     rigid = p.payload == PAYLOAD_RIGID
     if rigid:
