@@ -456,7 +456,7 @@ class Differentiator(_Model):
     """Levant's robust exact differentiator of the measured contact forces (sensing.py)."""
 
     lipschitz: Pos = 2000.0         # L, bound on |f_i''| (N/s^2)
-    use: Literal["exact", "levant"] = "exact"   # the f_i' the geometric law's jerk uses
+    use: Literal["exact", "levant"] = "exact"   # the f_i' the geometric jerk or (5.19) uses
 
 
 class Sensing(_Model):
@@ -533,9 +533,11 @@ class Scenario(_Model):
             raise ValueError("limits: needs attitude.loop = 'pd' or 'ideal' (the geometric "
                              "law's F'' of a saturated command is not implemented)")
         d = self.sensing.differentiator if self.sensing else None
-        if d is not None and d.use == "levant" and not geometric:
+        if d is not None and d.use == "levant" and not (geometric or
+                                                        self.control.law == "attitude"):
             raise ValueError("sensing.differentiator.use: 'levant' feeds the geometric law's "
-                             "jerk; needs attitude.loop = 'geometric'")
+                             "jerk or the f_i' of (5.19); needs attitude.loop = 'geometric' "
+                             "or control.law = 'attitude'")
         T, n = self.simulation.t_final, len(self.agents)
         rates = [("wind.turbulence.rate", 3, self.wind.turbulence.rate if self.wind
                   and self.wind.turbulence else 0.0),

@@ -457,7 +457,7 @@ def _manipulators(y, p, dydt, sig, status, log, v_d, s, s1):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
+def _rigid_payload(t, y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
     """Rigid payload (5.1)-(5.9) and the team part of the Ch. 5 setpoints (5.15)-(5.21).
 
     Reads the contact deformations and forces already in ``sig``; writes into ``sig`` each
@@ -465,9 +465,12 @@ def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
     f_i^d with its exact first and second rates, the payload acceleration (5.8) and Omega_c'
     (the agents read them there: kept out of registers, they do not slow the point-mass path),
     and into ``dydt`` the derivatives of q (5.3)-(5.4) and Omega_c (corrected (5.9)).
+    The setpoints' Omega_c' and Omega_c'' come from what the law sees: the measured f_i
+    (written to ``sig`` too) and the f_i' of :func:`_law_force_rate` (the truth without
+    [sensing]); the plant's from the true forces.
     """
     n, na, pay, A, B = p.n, p.na, p.n * p.na, p.agent, p.rigid
-    tau, tau1 = ZERO3, ZERO3
+    tau, tau1, tau_m, tau1_m = ZERO3, ZERO3, ZERO3, ZERO3
     sF, st, sF1, st1, sF2, st2 = ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, ZERO3
     for i in range(n):
         b, o = i * na, i * NS_AGENT
@@ -480,6 +483,11 @@ def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
         # Moment on the payload and its rate, d/dt (R_c r_i) = Omega_c x R_c r_i.
         tau = v3.add(tau, v3.cross(rho, f))
         tau1 = v3.add(tau1, v3.add(v3.cross(v3.cross(Om, rho), f), v3.cross(rho, f1)))
+        fm = sense.measured(t, p.dist, n, i, 3, f)
+        _put3(sig, o + S_FM, fm)
+        tau_m = v3.add(tau_m, v3.cross(rho, fm))
+        tau1_m = v3.add(tau1_m, v3.add(v3.cross(v3.cross(Om, rho), fm),
+                                       v3.cross(rho, _law_force_rate(p, sig, o))))
         # Net wrench Lambda_0 s of the payload-frame squeeze input and of its rates.
         s, s1, s2 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3), _get3(sig, o + S_SQ + 6)
         sF, st = v3.add(sF, s), v3.add(st, v3.cross(r_b, s))
@@ -488,16 +496,20 @@ def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
     a_c = point_mass_acceleration(f_sum, p.M_c, p.g)
     Om1, Om2, w, w1 = angular_accelerations(Rc, Om, tau, tau1, _mat3(B, 0, B_IC),
                                             _mat3(B, 0, B_ICI))
+    Om1_m, Om2_m, w1_m = Om1, Om2, w1   # the law's, from measured forces (same without them)
+    if p.dist[dist.D_SENSE] != 0.0:
+        Om1_m, Om2_m, _, w1_m = angular_accelerations(Rc, Om, tau_m, tau1_m, _mat3(B, 0, B_IC),
+                                                      _mat3(B, 0, B_ICI))
     q_d = (B[0, B_QD], B[0, B_QD + 1], B[0, B_QD + 2], B[0, B_QD + 3])
     q_e, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
-        q, q_d, _mat3(B, 0, B_RD), Om, Om1, Om2, p.M_c, p.g, B[0, B_KOM], B[0, B_KQ])
+        q, q_d, _mat3(B, 0, B_RD), Om, Om1_m, Om2_m, p.M_c, p.g, B[0, B_KOM], B[0, B_KQ])
     r_bar = _at3(B, 0, B_RBAR)
     c0, o0, c1, o1, c2, o2 = setpoint_terms(Rc, Om, h_F, h_t, w_F, w_t, w1_F, w1_t, (sF, st),
                                             (sF1, st1), (sF2, st2), r_bar, _mat3(B, 0, B_G0I), n)
     for i in range(n):
         o = i * NS_AGENT
         s, s1, s2 = _get3(sig, o + S_SQ), _get3(sig, o + S_SQ + 3), _get3(sig, o + S_SQ + 6)
-        f_d, f_d1, f_d2 = agent_setpoint(Rc, w, w1, v3.sub(_at3(A, i, P_R), r_bar), s, s1, s2,
+        f_d, f_d1, f_d2 = agent_setpoint(Rc, w, w1_m, v3.sub(_at3(A, i, P_R), r_bar), s, s1, s2,
                                          c0, o0, c1, o1, c2, o2)
         _put3(sig, o + S_FD, f_d)
         _put3(sig, o + S_FD1, f_d1)
@@ -518,20 +530,35 @@ def _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, f_sum, v_d):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1):
+def _law_force_rate(p, sig, o):
+    """The f_i' the Ch. 5 law uses (signal block o): Levant's estimate from the measured
+    contact forces with ``f_rate = "levant"``, else the exact Hess P(z_i) z_i' (5.6)."""
+    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:
+        return _get3(sig, o + S_FRE)
+    return _get3(sig, o + S_F1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _attitude_command_rate(p, i, sig, y, dydt, v, a, v_d1, Gamma, f_d1):
     """F_i' of the Ch. 5 law (5.19), for the exact desired-angle rates of the PD loop: needs
     f_i'' from z_i'' = x_i'' - a_i'', a_i'' = x_c'' + Omega_c' x rho + Omega_c x (Omega_c x rho),
-    rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero)."""
+    rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero). With Levant's
+    estimate z1 of f_i' the law uses z1 for f_i' and its rate z1' (dydt) for f_i'': the exact
+    derivative of the F_i it commands."""
     A, pay, tb, o = p.agent, p.n * p.na, p.n * NS_AGENT, i * NS_AGENT
-    v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
-    Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
-    a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
     f_d2 = _get3(sig, o + S_FD2) if p.fd_rate == FD_RATE_EXACT else ZERO3
-    rho = v3.mv(Rc, _at3(A, i, P_R))
-    z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
-    z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
-    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z),
-                                 z1, z2)
+    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:
+        f1 = _get3(sig, o + S_FRE)
+        f2 = _get3(dydt, pay + RIGID_STATES + sense.DIFF_STATES * i + 3)
+    else:
+        v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
+        Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
+        a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
+        rho = v3.mv(Rc, _at3(A, i, P_R))
+        z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
+        z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
+        f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
+                                     _get3(sig, o + S_Z), z1, z2)
     return attitude_force_rate(_mat3(A, i, P_KF), Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
 
 
@@ -601,7 +628,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
         sig[o + S_MH1] = dM
 
     if rigid:
-        _rigid_payload(y, p, sig, dydt, log, v_c, q, Om, Rc, (fs0, fs1, fs2), v_d)
+        _rigid_payload(t, y, p, sig, dydt, log, v_c, q, Om, Rc, (fs0, fs1, fs2), v_d)
 
     for i in range(n):
         b, o = i * na, i * NS_AGENT
@@ -621,9 +648,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
         F = commanded_force(Gamma, _get3(sig, o + S_VM), v_d, f_d, m, g)
         if p.law == LAW_ATTITUDE:   # setpoints (5.21) from the payload state, force law (5.19)
             f_d, f_d1 = _get3(sig, o + S_FD), _get3(sig, o + S_FD1)
-            # f^d' = 0 in u_i' is the shortcut at the end of 5.5.3
-            F = attitude_force(_mat3(A, i, P_KF), Gamma, _get3(sig, o + S_VM), v_d, f,
-                               _get3(sig, o + S_F1), f_d,
+            # f^d' = 0 in u_i' is the shortcut at the end of 5.5.3; the law sees the measured
+            # f_i (S_FM, written by _rigid_payload) and its f_i', the plant the truth
+            F = attitude_force(_mat3(A, i, P_KF), Gamma, _get3(sig, o + S_VM), v_d,
+                               _get3(sig, o + S_FM), _law_force_rate(p, sig, o), f_d,
                                f_d1 if p.fd_rate == FD_RATE_EXACT else ZERO3, m, g)[0]
         F_raw = F
         F, _, sat = dist.saturate(F, F, D)   # within the actuator limits (inf without)
@@ -663,7 +691,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             if p.law == LAW_ATTITUDE:
-                F1 = _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1)
+                F1 = _attitude_command_rate(p, i, sig, y, dydt, v, a, v_d1, Gamma, f_d1)
             _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
@@ -673,8 +701,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
             tau_body = tau
             if p.contact_torque != TORQUE_NONE:   # tau_{i,f} of (5.14)
                 tau_f = contact_torque_body(euler_rot(Phi), _at3(A, i, P_RHO), f)
-                if p.contact_torque == TORQUE_CANCELLED:
-                    tau = v3.sub(tau, tau_f)        # M_i = M_bar_i - tau_{i,f}
+                if p.contact_torque == TORQUE_CANCELLED:   # M_i = M_bar_i - tau_{i,f}, f_i measured
+                    tau = v3.sub(tau, contact_torque_body(euler_rot(Phi), _at3(A, i, P_RHO),
+                                                          sense.measured(t, D, n, i, 3, f)))
                 tau_body = v3.add(tau, tau_f)
             _put3(dydt, b + ATT, Phi_dot)
             _put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau_body, J))
