@@ -875,9 +875,11 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
             y0[i * na + system.X:i * na + system.X + 3] = x_c + quat_to_R(q0) @ a.attachment
     if sc.payload.preload:
         _preload(p, y0)
+    if p.n_extra:
+        _start_differentiator(p, y0)
     if att_c.start_at_desired:
         _start_at_desired_attitude(p, y0)
-    return p, y0   # differentiator states, if any, start at zero
+    return p, y0
 
 
 def _rigid_params(sc: Scenario) -> dict:
@@ -915,6 +917,22 @@ def _preload(p, y0):
         kind, b, e = p.contact_kind, p.agent[i, system.P_CB], p.agent[i, system.P_CP]
         z_d = contact.deformation(kind, b, e, S[o + system.S_FD:o + system.S_FD + 3])
         y0[i * p.na + system.X:i * p.na + system.X + 3] += np.array(z_d) - z
+
+
+def _start_differentiator(p, y0):
+    """Start Levant's differentiator at the first force measurement, z0 = f_i(0) measured,
+    with z1 = 0: started at z0 = 0 its transient from the newtons of the preload asks (5.19)
+    for a wrong f_i' of ~1000 N/s and the Ch. 5 team loses F_z > 0 within 0.25 s
+    (docs/robustness.md)."""
+    from . import integrate, sensing  # noqa: PLC0415
+
+    S = integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)[0]
+    k = p.n * p.na + (system.RIGID_STATES if p.payload == system.PAYLOAD_RIGID
+                      else system.PAYLOAD_STATES)
+    for i in range(p.n):
+        o = i * system.NS_AGENT
+        b = k + sensing.DIFF_STATES * i
+        y0[b:b + 3] = S[o + system.S_FM:o + system.S_FM + 3]
 
 
 def _start_at_desired_attitude(p, y0):

@@ -539,26 +539,23 @@ def _law_force_rate(p, sig, o):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _attitude_command_rate(p, i, sig, y, dydt, v, a, v_d1, Gamma, f_d1):
+def _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1):
     """F_i' of the Ch. 5 law (5.19), for the exact desired-angle rates of the PD loop: needs
     f_i'' from z_i'' = x_i'' - a_i'', a_i'' = x_c'' + Omega_c' x rho + Omega_c x (Omega_c x rho),
     rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero). With Levant's
-    estimate z1 of f_i' the law uses z1 for f_i' and its rate z1' (dydt) for f_i'': the exact
-    derivative of the F_i it commands."""
+    estimate of f_i' in (5.19) it is also the f_i' here."""
     A, pay, tb, o = p.agent, p.n * p.na, p.n * NS_AGENT, i * NS_AGENT
     f_d2 = _get3(sig, o + S_FD2) if p.fd_rate == FD_RATE_EXACT else ZERO3
-    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:
+    v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
+    Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
+    a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
+    rho = v3.mv(Rc, _at3(A, i, P_R))
+    z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
+    z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
+    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
+                                 _get3(sig, o + S_Z), z1, z2)
+    if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:   # f_i'' stays the model's: docs/robustness.md
         f1 = _get3(sig, o + S_FRE)
-        f2 = _get3(dydt, pay + RIGID_STATES + sense.DIFF_STATES * i + 3)
-    else:
-        v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
-        Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
-        a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
-        rho = v3.mv(Rc, _at3(A, i, P_R))
-        z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
-        z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
-        f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
-                                     _get3(sig, o + S_Z), z1, z2)
     return attitude_force_rate(_mat3(A, i, P_KF), Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
 
 
@@ -691,7 +688,7 @@ def evaluate(t, y, p, dydt, sig, status, log):
             # a filtered or zero desired-angle rate destabilizes the stiff contact modes.
             F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
             if p.law == LAW_ATTITUDE:
-                F1 = _attitude_command_rate(p, i, sig, y, dydt, v, a, v_d1, Gamma, f_d1)
+                F1 = _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1)
             _, F1, _ = dist.saturate(F_raw, F1, D)   # the rate of the saturated command
             phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
             Phi_des_dot = (phi_d1, theta_d1, 0.0)
