@@ -921,9 +921,8 @@ def _preload(p, y0):
 
 def _start_differentiator(p, y0):
     """Start Levant's differentiator at the first force measurement, z0 = f_i(0) measured,
-    with z1 = 0: started at z0 = 0 its transient from the newtons of the preload asks (5.19)
-    for a wrong f_i' of ~1000 N/s and the Ch. 5 team loses F_z > 0 within 0.25 s
-    (docs/robustness.md)."""
+    with z1 = 0: from z0 = 0 it first has to slew across the newtons of the preload, which
+    doubles its start-up error in f_i' (robustness/attitude-levant: 38 against 18 N/s)."""
     from . import integrate, sensing  # noqa: PLC0415
 
     S = integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)[0]
