@@ -545,15 +545,15 @@ def _attitude_command_rate(p, i, sig, y, v, a, v_d1, Gamma, f_d1):
     rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero). With Levant's
     estimate of f_i' in (5.19) it is also the f_i' here."""
     A, pay, tb, o = p.agent, p.n * p.na, p.n * NS_AGENT, i * NS_AGENT
-    f_d2 = _get3(sig, o + S_FD2) if p.fd_rate == FD_RATE_EXACT else ZERO3
     v_c, Om = _get3(y, pay + 3), _get3(y, pay + OMEGA_C)
     Rc = quat_rot((y[pay + Q], y[pay + Q + 1], y[pay + Q + 2], y[pay + Q + 3]))
     a_c, Om1 = _get3(sig, tb + G_AC), _get3(sig, tb + G_OMC1)
+    f_d2 = _get3(sig, o + S_FD2) if p.fd_rate == FD_RATE_EXACT else ZERO3
     rho = v3.mv(Rc, _at3(A, i, P_R))
     z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
     z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
-    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP],
-                                 _get3(sig, o + S_Z), z1, z2)
+    f1, f2 = contact.force_rates(p.contact_kind, A[i, P_CB], A[i, P_CP], _get3(sig, o + S_Z),
+                                 z1, z2)
     if p.dist[dist.D_FRATE] == sense.FRATE_LEVANT:   # f_i'' stays the model's: docs/robustness.md
         f1 = _get3(sig, o + S_FRE)
     return attitude_force_rate(_mat3(A, i, P_KF), Gamma, a, v_d1, f1, f2, f_d1, f_d2, A[i, P_M])
