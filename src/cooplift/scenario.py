@@ -456,7 +456,7 @@ class Differentiator(_Model):
     """Levant's robust exact differentiator of the measured contact forces (sensing.py)."""
 
     lipschitz: Pos = 2000.0         # L, bound on |f_i''| (N/s^2)
-    use: Literal["exact", "levant"] = "exact"   # the f_i' the geometric law's jerk uses
+    use: Literal["exact", "levant"] = "exact"   # the f_i' the geometric jerk or (5.19) uses
 
 
 class Sensing(_Model):
@@ -531,9 +531,11 @@ class Scenario(_Model):
             raise ValueError("limits: needs attitude.loop = 'pd' or 'ideal' (the geometric "
                              "law's F'' of a saturated command is not implemented)")
         d = self.sensing.differentiator if self.sensing else None
-        if d is not None and d.use == "levant" and not geometric:
+        if d is not None and d.use == "levant" and not (geometric or
+                                                        self.control.law == "attitude"):
             raise ValueError("sensing.differentiator.use: 'levant' feeds the geometric law's "
-                             "jerk; needs attitude.loop = 'geometric'")
+                             "jerk or the f_i' of (5.19); needs attitude.loop = 'geometric' "
+                             "or control.law = 'attitude'")
         T, n = self.simulation.t_final, len(self.agents)
         rates = [("wind.turbulence.rate", 3, self.wind.turbulence.rate if self.wind
                   and self.wind.turbulence else 0.0),
@@ -887,9 +889,11 @@ def build(sc: Scenario) -> tuple[system.Params, np.ndarray]:
             y0[i * na + system.X:i * na + system.X + 3] = x_c + quat_to_R(q0) @ a.attachment
     if sc.payload.preload:
         _preload(p, y0)
+    if p.n_extra:
+        _start_differentiator(p, y0)
     if att_c.start_at_desired:
         _start_at_desired_attitude(p, y0)
-    return p, y0   # differentiator states, if any, start at zero
+    return p, y0
 
 
 def _rigid_params(sc: Scenario) -> dict:
@@ -927,6 +931,21 @@ def _preload(p, y0):
         kind, b, e = p.contact_kind, p.agent[i, system.P_CB], p.agent[i, system.P_CP]
         z_d = contact.deformation(kind, b, e, S[o + system.S_FD:o + system.S_FD + 3])
         y0[i * p.na + system.X:i * p.na + system.X + 3] += np.array(z_d) - z
+
+
+def _start_differentiator(p, y0):
+    """Start Levant's differentiator at the first force measurement, z0 = f_i(0) measured,
+    with z1 = 0: from z0 = 0 it first has to slew across the newtons of the preload, which
+    doubles its start-up error in f_i' (robustness/attitude-levant: 38 against 18 N/s)."""
+    from . import integrate, sensing  # noqa: PLC0415
+
+    S = integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)[0]
+    k = p.n * p.na + (system.RIGID_STATES if p.payload == system.PAYLOAD_RIGID
+                      else system.PAYLOAD_STATES)
+    for i in range(p.n):
+        o = i * system.NS_AGENT
+        b = k + sensing.DIFF_STATES * i
+        y0[b:b + 3] = S[o + system.S_FM:o + system.S_FM + 3]
 
 
 def _start_at_desired_attitude(p, y0):
