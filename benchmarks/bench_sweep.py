@@ -71,7 +71,7 @@ def main():
     ap.add_argument("--runs", type=int, default=10_000)
     ap.add_argument("--single", type=int, default=100, help="runs timed one by one")
     ap.add_argument("--sample", type=int, default=24, help="runs checked against DOP853")
-    ap.add_argument("--compare-dt", default="0.002,0.005", help="other RK4 steps to check")
+    ap.add_argument("--compare-dt", default="0.0025,0.004", help="other RK4 steps to check")
     ap.add_argument("--t-final", type=float, default=None)
     ap.add_argument("--dt", type=float, default=None, help="RK4 step (default: the spec's)")
     args = ap.parse_args()
