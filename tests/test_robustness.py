@@ -148,6 +148,29 @@ def test_thirty_percent_thrust_loss_redistributes_the_estimates_and_holds(runs):
     assert r["thrust"][-1, 0] / r["thrust"][-1, 1] < 0.9
 
 
+def test_geometric_loop_clips_its_thrust_and_feels_a_thrust_loss():
+    """3.2.3 (geometric SE(3) law, known mass). A 16 N rotor limit clips the start-up peak
+    (17.9 N) and nothing after it; 30 % thrust loss on agent 1 at 8 s scales its rotor force
+    by 0.7 exactly, and with the law's fixed lift the team sinks at the velocity error the
+    force balance predicts, (1 - 0.7) F_1z / (Gamma_z1 + Gamma_z2), reported as not holding."""
+    base = cl.variant(cl.load_scenario("thesis/3.2.3"), {"simulation.t_final": 14.0})
+    r = cl.simulate(cl.variant(base, {"limits": {"max_thrust": 16.0}}))
+    assert r.ok and r["thrust"].max() <= 16.0 + 1e-9
+    rob = r.summary()["robustness"]
+    assert all(0 < k < 100 for k in rob["saturation"]["thrust_samples"])   # the first second
+    assert rob["holds_payload"] and np.linalg.norm(r["xi"][-1], axis=-1).max() < 1e-6
+    r = cl.simulate(cl.variant(base, {"faults": [
+        {"kind": "thrust_loss", "time": 8.0, "agent": 1, "fraction": 0.3}]}))
+    ratio = r["thrust"] / np.linalg.norm(r["F_cmd"], axis=-1)   # thrust = |F| in 3.2.3
+    after = r.t >= 8.0   # a fault acts from its time on
+    assert np.allclose(ratio[after, 0], 0.7, rtol=1e-12)
+    assert np.allclose(ratio[~after, 0], 1.0, rtol=1e-12) and np.allclose(ratio[:, 1], 1.0)
+    sink = -(1 - 0.7) * r["F_cmd"][-1, 0, 2] / (2 * 5.0)
+    assert r["xi"][-1, :, 2] == pytest.approx([sink, sink], rel=0.01)
+    assert r["f"][-1, :, 2].sum() == pytest.approx(1.5 * G, abs=0.01)   # still carried
+    assert not r.summary()["robustness"]["holds_payload"]
+
+
 def test_link_drop_warns_when_the_graph_disconnects_and_the_rest_agree():
     with pytest.warns(ScenarioWarning, match="disconnected"):
         r = run("link-drop", **{"simulation.t_final": 20.0})
@@ -292,6 +315,8 @@ BAD = [
      "sensing.differentiator.use: 'levant' feeds the geometric law"),
     ({"limits": {}}, "limits: give max_thrust and/or max_tilt"),
     ({"limits": {"max_tilt": 2.0}}, "limits.max_tilt: Input should be less than"),
+    ({"attitude": {"loop": "geometric"}, "limits": {"max_tilt": 0.3}},
+     "limits.max_tilt: needs attitude.loop = 'pd' or 'ideal'"),
     ({"faults": [{"kind": "thrust_loss", "time": 1.0, "agent": 1}]},
      "faults.0: fraction is required for kind = 'thrust_loss'"),
     ({"faults": [{"kind": "thrust_loss", "time": 1.0, "agent": 4, "fraction": 0.3}]},

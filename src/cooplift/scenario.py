@@ -527,9 +527,10 @@ class Scenario(_Model):
         if self.manipulator is not None:
             self._check_manipulator_robustness()
         geometric = self.attitude.loop == "geometric"
-        if geometric and self.limits is not None:
-            raise ValueError("limits: needs attitude.loop = 'pd' or 'ideal' (the geometric "
-                             "law's F'' of a saturated command is not implemented)")
+        if geometric and self.limits is not None and self.limits.max_tilt is not None:
+            raise ValueError("limits.max_tilt: needs attitude.loop = 'pd' or 'ideal' (the "
+                             "geometric law's desired attitude follows F (2.32): limiting its "
+                             "tilt needs F'' of the limited command); max_thrust is accepted")
         d = self.sensing.differentiator if self.sensing else None
         if d is not None and d.use == "levant" and not (geometric or
                                                         self.control.law == "attitude"):
@@ -549,9 +550,6 @@ class Scenario(_Model):
             where = f"faults.{k}"
             if f.agent is not None and f.agent > n:
                 raise ValueError(f"{where}.agent: {f.agent} is not in 1..{n}")
-            if f.kind == "thrust_loss" and geometric:
-                raise ValueError(f"{where}.kind: thrust_loss needs attitude.loop = 'pd' or "
-                                 "'ideal'")
             if f.kind == "link_drop":
                 i, j = f.link
                 if self.control.law != "consensus":

@@ -314,13 +314,17 @@ def _mat3(A, i, k):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
-                     lift, lift1, Gamma, F, f_d1):
+                     lift, lift1, Gamma, F, f_d1, eta):
     """Agent i under the geometric SE(3) law (2.19)-(2.50): thrust, exact F' and F'' from the
     model (the jerk contains the contact-force rate f' = Hess P(z) (x_i' - x_c')), desired
     attitude, moment (2.28), and the rigid-body attitude dynamics (2.25), (2.27).
 
+    Beyond the thesis: the rotors deliver at most ``max_thrust`` (the thrust is clipped, with
+    a zero rate while clipped) and the fraction ``eta`` of it after a thrust-loss fault; the
+    desired attitude still follows the command F.
+
     Writes the attitude-state derivatives; returns the applied force, acceleration, F',
-    moment, R, Rd, Rd', Rd'' (tuples, rows) and Omega_d.
+    moment, R, Rd, Rd', Rd'' (tuples, rows), Omega_d and the saturation flag.
     """
     A = p.agent
     n, na, g, m = p.n, p.na, p.g, A[i, P_M]
@@ -328,11 +332,13 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     R = (_get3(y, b + ATT), _get3(y, b + ATT + 3), _get3(y, b + ATT + 6))
     Omega = _get3(y, b + ATT + 9)
     T = geo.thrust(F, R, p.thrust_mode, p.thrust_clip)
+    capped = T > p.dist[dist.D_LIMITS]
+    T = eta * (p.dist[dist.D_LIMITS] if capped else T)
     b3 = v3.col(R, 2)
     F_app = v3.scale(T, b3)
     a = translational_acceleration(F_app, f, m, g)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
-    T1 = geo.thrust_rate(F, F1, R, Omega, p.thrust_mode, p.thrust_clip)
+    T1 = 0.0 if capped else eta * geo.thrust_rate(F, F1, R, Omega, p.thrust_mode, p.thrust_clip)
     # Contact-force rate f' = Hess P(z) z' with z' = x_i' - x_c' (3.14), and the agent's jerk
     # (T' R e3 + T R hat(Omega) e3 - f') / m.
     K = contact.stiffness(p.contact_kind, A[i, P_CB], A[i, P_CP],
@@ -370,7 +376,7 @@ def _geometric_agent(t, y, p, i, sig, dydt, status, v, f, v_c, v_d1, v_d2, sq2, 
     gyro = v3.cross(Omega, v3.mv(J, Omega))
     _put3(dydt, b + ATT + 9, ((M[0] - gyro[0]) / Jd[0], (M[1] - gyro[1]) / Jd[1],
                               (M[2] - gyro[2]) / Jd[2]))
-    return F_app, a, F1, M, R, Rd, Rd1, Rd2, Om_d
+    return F_app, a, F1, M, R, Rd, Rd1, Rd2, Om_d, dist.SAT_THRUST if capped else 0
 
 
 # Called, not inlined: inlined into evaluate() this block slowed the quadrotor loops by 40 %
@@ -671,7 +677,8 @@ def evaluate(t, y, p, dydt, sig, status, log):
                                f_d1 if p.fd_rate == FD_RATE_EXACT else ZERO3, m, g)[0]
         F_raw, sat, eta, f_ext = F, 0, 1.0, f
         if hooks:
-            F, _, sat = dist.saturate(F, F, D)   # within the actuator limits
+            if p.attitude != ATT_GEOMETRIC:   # the geometric loop limits its thrust itself
+                F, _, sat = dist.saturate(F, F, D)   # within the actuator limits
             eta = dist.thrust_factor(t, D, i)   # 1 - lost fraction after a thrust-loss fault
             # contact force minus drag: what the agent's translation (2.8) feels
             f_ext = v3.sub(f, dist.drag(dist.agent_row(D, i, dist.A_DRAG), w, v))
@@ -686,9 +693,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
             F1 = (0.0, 0.0, 0.0)
             a = translational_acceleration(F_app, f_ext, m, g)
         elif p.attitude == ATT_GEOMETRIC:
-            F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d = _geometric_agent(
+            F_app, a, F1, tau, R, Rd, Rd1, Rd2, Om_d, sat = _geometric_agent(
                 t, y, p, i, sig, dydt, status, v, f_ext, v_c, v_d1, v_d2, sq2, sh, sh1, sh2,
-                lift, lift1, Gamma, F, f_d1)
+                lift, lift1, Gamma, F, f_d1, eta)
             Phi_des_dot = (np.nan, np.nan, np.nan)
             Phi = (0.0, 0.0, 0.0)
             if log:   # Euler angles of R and Rd, for the logs only (Fig. 3.14)
