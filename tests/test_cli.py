@@ -1,6 +1,7 @@
 """The command line: outputs of a run, and one-line errors (exit 2, no files) for bad input."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -122,3 +123,8 @@ def test_overrides_change_only_the_copy():
     assert out["wind"]["mean"] == [1.0, 0.0, 0.0] and out["payload"] == doc["payload"]
     sc = cl.variant(cl.load_scenario("thesis/4.2.5"), {"agents[*].mass": 0.9})
     assert [a.mass for a in sc.agents] == [0.9, 0.9, 0.9]
+    for path, what in (("simulation.t_final.x", "'t_final' is not a table"),
+                       ("agents[0].attachment.x", "'attachment' is not a table"),
+                       ("name[0].x", "'name' is not a list")):
+        with pytest.raises(cl.scenario.ScenarioError, match=f"override {re.escape(path)}: {what}"):
+            apply_overrides(doc, {path: 1.0})

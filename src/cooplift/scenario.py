@@ -782,7 +782,10 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
                     if last:
                         t[key] = copy.deepcopy(value)
                     else:
-                        t[key] = dict(t.get(key, {}))
+                        sub = t.get(key, {})
+                        if not isinstance(sub, dict):
+                            raise ScenarioError(f"override {path}: '{key}' is not a table")
+                        t[key] = dict(sub)
                         nxt.append(t[key])
                     continue
                 seq = t.get(key)
@@ -795,6 +798,8 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
                         raise ScenarioError(f"override {path}: index {j} out of range")
                     if last:
                         seq[j] = copy.deepcopy(value)
+                    elif not isinstance(seq[j], dict):
+                        raise ScenarioError(f"override {path}: '{key}[{j}]' is not a table")
                     else:
                         seq[j] = dict(seq[j])
                         nxt.append(seq[j])

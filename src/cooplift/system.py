@@ -725,9 +725,10 @@ def evaluate(t, y, p, dydt, sig, status, log):
                             _at3(A, i, P_KP), _at3(A, i, P_KD), p.pd_length)
             tau_body = tau
             if p.contact_torque != TORQUE_NONE:   # tau_{i,f} of (5.14)
-                tau_f = contact_torque_body(euler_rot(Phi), _at3(A, i, P_RHO), f)
+                R_i, rho_i = euler_rot(Phi), _at3(A, i, P_RHO)
+                tau_f = contact_torque_body(R_i, rho_i, f)
                 if p.contact_torque == TORQUE_CANCELLED:   # M_i = M_bar_i - tau_{i,f}, f_i measured
-                    tau = v3.sub(tau, contact_torque_body(euler_rot(Phi), _at3(A, i, P_RHO),
+                    tau = v3.sub(tau, contact_torque_body(R_i, rho_i,
                                                           sense.measured(t, D, n, i, 3, f)))
                 tau_body = v3.add(tau, tau_f)
             _put3(dydt, b + ATT, Phi_dot)
