@@ -51,8 +51,8 @@ def pack(n, wind_mean=(0.0, 0.0, 0.0), gust=(0.0, 1.0, 0.0, 0.0, 0.0), turb_dt=1
     head = [*wind_mean, *gust, turb_dt, *limits, noise_dt, levant_L, sense_on, f_rate_mode,
             turb.shape[0], noise.shape[0], len(drops), 0.0]
     laps = [np.concatenate([[t], np.ravel(L)]) for t, L in drops]
-    # D_ACTIVE: 0 for the neutral record, and the closed loop then skips every hook (they are
-    # exact no-ops, but evaluating them costs a tenth of a thesis run)
+    # D_ACTIVE: 0 for the neutral record, and the closed loop then skips every hook (exact
+    # no-ops then, but evaluating them cost 5 % of a thesis run: docs/performance.md)
     head[D_ACTIVE] = float(bool(
         any(wind_mean) or any(gust[2:]) or turb.any() or sense_on or np.isfinite(limits).any()
         or drops or (rows != NO_FAULT).any()))
