@@ -76,16 +76,23 @@ def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
         for _ in range(stride):
             for st in range(4):
                 h = _RK4_C[st] * dt
-                for j in range(m):
-                    ys[j] = y[j] if st == 0 else y[j] + h * K[st - 1, j]
+                if st == 0:
+                    for j in range(m):
+                        ys[j] = y[j]
+                else:
+                    for j in range(m):
+                        ys[j] = y[j] + h * K[st - 1, j]
                 evaluate(t + h, ys, p, K[st], sig, status, False)
-            total = 0.0  # NaN or inf anywhere makes the sum non-finite: one test per step
+            # One finiteness flag per step. An and-reduction vectorizes; the sum of the states
+            # this used to test did not (a floating-point reduction keeps its order), and it
+            # cost 7 % of the step.
+            finite = True
             for j in range(m):
                 y_new[j] = y[j] + dt * (_RK4_B[0] * K[0, j] + _RK4_B[1] * K[1, j]
                                         + _RK4_B[2] * K[2, j] + _RK4_B[3] * K[3, j])
-                total += y_new[j]
+                finite &= abs(y_new[j]) < np.inf
             project(y_new, p)
-            if not (np.isfinite(total) and status[0] == OK) and not _check(y_new, status):
+            if not (finite and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
                 return k
             for j in range(m):
