@@ -181,3 +181,19 @@ def test_cli_rejects_bad_documents_with_one_line_and_writes_nothing(tmp_path_fac
 def test_empty_documents_name_the_missing_field(doc):
     with pytest.raises(ScenarioError, match=r"^s\.toml: agents"):
         cl.scenario.from_dict(doc, "s.toml")
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+@pytest.mark.parametrize("extreme", [1e300, -1e300, 1e-300])
+def test_extreme_numbers_anywhere_are_accepted_or_rejected_without_numpy_warnings(extreme):
+    """Every number of every seed document set to an extreme finite value in turn: one line or
+    an assembled run, never an overflow warning or a traceback (the random drawing found
+    |attachment| overflowing and a turbulence airspeed of 1e300 dividing by zero)."""
+    rejected = 0
+    for name in SEEDS:
+        for path, v in list(_paths(DOCS[name])):
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                doc = copy.deepcopy(DOCS[name])
+                _set(doc, path, extreme)
+                rejected += not _check(doc)
+    assert rejected > 0   # the bounds are checked, not skipped

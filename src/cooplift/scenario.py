@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import re
 import sys
 from importlib import resources
@@ -41,6 +42,11 @@ class ScenarioError(ValueError):
 
 class ScenarioWarning(UserWarning):
     """A valid scenario that may not do what its author expects (e.g. a disconnected graph)."""
+
+
+def _length(v) -> float:
+    """Euclidean length of a short vector; math.hypot scales, so 1e300 entries do not overflow."""
+    return math.hypot(*v)
 
 
 class _Model(BaseModel):
@@ -156,9 +162,9 @@ class Payload(_Model):
     @field_validator("attitude")
     @classmethod
     def _unit(cls, v):
-        if abs(np.linalg.norm(v) - 1.0) > 1e-6:
-            raise ValueError(f"must be a unit quaternion [q0, qv] (5.1), |q| = {np.linalg.norm(v):.6g}")
-        return (np.array(v) / np.linalg.norm(v)).tolist()
+        if abs(_length(v) - 1.0) > 1e-6:
+            raise ValueError(f"must be a unit quaternion [q0, qv] (5.1), |q| = {_length(v):.6g}")
+        return (np.array(v) / _length(v)).tolist()
 
     @model_validator(mode="after")
     def _rigid(self):
@@ -221,8 +227,8 @@ class PayloadAttitude(_Model):
     @field_validator("q_v_d")
     @classmethod
     def _vector_part(cls, v):
-        if v is not None and np.linalg.norm(v) > 1.0:
-            raise ValueError(f"|q_v^d| = {np.linalg.norm(v):.6g} > 1: not the vector part of a "
+        if v is not None and _length(v) > 1.0:
+            raise ValueError(f"|q_v^d| = {_length(v):.6g} > 1: not the vector part of a "
                              "unit quaternion")
         return v
 
@@ -232,7 +238,7 @@ class PayloadAttitude(_Model):
             raise ValueError("give q_v_d or axis and angle, not both")
         if (self.axis is None) != (self.angle is None):
             raise ValueError("axis and angle go together")
-        if self.axis is not None and np.linalg.norm(self.axis) == 0:
+        if self.axis is not None and _length(self.axis) == 0:
             raise ValueError("axis must not be zero")
         return self
 
@@ -243,7 +249,7 @@ class PayloadAttitude(_Model):
             qv = np.array(self.q_v_d, dtype=float)
             return np.concatenate([[np.sqrt(max(0.0, 1.0 - qv @ qv))], qv])
         if self.axis is not None:
-            u = np.array(self.axis, dtype=float) / np.linalg.norm(self.axis)
+            u = np.array(self.axis, dtype=float) / _length(self.axis)
             return np.concatenate([[np.cos(self.angle / 2)], np.sin(self.angle / 2) * u])
         return np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -401,7 +407,7 @@ class Agent(_Model):
     @field_validator("attachment")
     @classmethod
     def _nonzero(cls, v):
-        if np.linalg.norm(v) == 0:
+        if _length(v) == 0:
             raise ValueError("must not have zero length (a_i = x_c + r_i, (2.1))")
         return v
 
@@ -442,6 +448,16 @@ class Turbulence(_Model):
     scale: Vec3Pos = [67.0, 33.5, 5.0]        # L_u, L_v, L_w (m)
     airspeed: Pos = 5.0             # V of the spectra, the team's speed through the air (m/s)
     rate: Pos = 100.0               # sample rate of the seeded white noise (Hz)
+
+    @model_validator(mode="after")
+    def _time_constants(self):
+        # The filters hold 1/tau and 1/tau^2 with tau = L/V: keep them representable.
+        for axis, L in zip("uvw", self.scale):
+            tau = L / self.airspeed
+            if not 1e-6 <= tau <= 1e6:
+                raise ValueError(f"filter time constant scale/airspeed = {tau:.3g} s ({axis} "
+                                 "axis) is outside [1e-6, 1e6] s")
+        return self
 
 
 class Wind(_Model):
