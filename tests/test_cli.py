@@ -62,6 +62,10 @@ BAD = [
     ("zero attachment", GOOD.replace("[0.0, 0.15, 0.0]", "[0.0, 0.0, 0.0]"),
      "agents.1.attachment: must not have zero length"),
     ("malformed TOML", GOOD.replace("t_final = 0.5", "t_final = = 0.5"), "malformed TOML"),
+    ("vanishing step", GOOD.replace("t_final = 0.5", "t_final = 0.5\ndt = 1e-300"),
+     "simulation: t_final / dt = 5e+299 steps exceed 1e+09"),
+    ("too many rows", GOOD.replace("t_final = 0.5", "t_final = 2e4\ndt = 1e-3\noutput_dt = 1e-3"),
+     "simulation: t_final / output_dt = 2e+07 logged rows exceed 1e+06"),
 ]
 
 

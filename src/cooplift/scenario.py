@@ -99,6 +99,10 @@ def reference_table(targets) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
+MAX_STEPS = 1e9   # integrator steps of one run (about an hour of RK4 for three agents)
+MAX_ROWS = 1e6    # logged rows of one run (a few GB of signals for six agents)
+
+
 class Simulation(_Model):
     t_final: Pos = 20.0
     dt: Pos = 0.002                 # RK4 step (s)
@@ -117,6 +121,14 @@ class Simulation(_Model):
             raise ValueError("output_dt must be a whole multiple of dt")
         if self.output_dt > self.t_final:
             raise ValueError("output_dt must not exceed t_final")
+        # bounds that keep a run finishable and its log in memory (a 20 s thesis run: 1e4
+        # steps, 2e3 rows)
+        if self.t_final / self.dt > MAX_STEPS:
+            raise ValueError(f"t_final / dt = {self.t_final / self.dt:.3g} steps exceed "
+                             f"{MAX_STEPS:.0e}")
+        if self.t_final / self.output_dt > MAX_ROWS:
+            raise ValueError(f"t_final / output_dt = {self.t_final / self.output_dt:.3g} logged "
+                             f"rows exceed {MAX_ROWS:.0e}")
         return self
 
 
