@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 import cooplift as cl
 from cooplift.cli import app
 from cooplift.scenario import ScenarioError, build, read_document
+from cooplift.simulate import SimulationFailed
 
 SEEDS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/6.4.2", "robustness/thrust-loss",
          "robustness/turbulence", "robustness/noise", "robustness/link-drop",
@@ -197,3 +198,29 @@ def test_extreme_numbers_anywhere_are_accepted_or_rejected_without_numpy_warning
                 _set(doc, path, extreme)
                 rejected += not _check(doc)
     assert rejected > 0   # the bounds are checked, not skipped
+
+
+@pytest.mark.parametrize("extreme", [1e300, 1e-300])
+def test_extreme_simulation_settings_run_or_are_rejected(extreme):
+    """Each [simulation] number of the seed documents set to an extreme value: a short run
+    finishes or reports a numerical failure, or the document is rejected; nothing raises
+    (dt = 1e-300 was accepted and overflowed an integer in simulate)."""
+    for name in SEEDS:
+        for key in DOCS[name]["simulation"]:
+            doc = copy.deepcopy(DOCS[name])
+            if isinstance(doc["simulation"][key], bool) or not isinstance(
+                    doc["simulation"][key], (int, float)):
+                continue
+            doc["simulation"][key] = extreme
+            if key != "t_final":
+                doc["simulation"]["t_final"] = 0.05
+                doc["simulation"]["output_dt"] = min(doc["simulation"].get("output_dt", 0.01),
+                                                     0.05) if key != "output_dt" else extreme
+            try:
+                sc = cl.scenario.from_dict(doc, "s.toml")
+            except ScenarioError:
+                continue
+            try:
+                cl.simulate(sc)
+            except SimulationFailed as e:
+                assert str(e) and "\n" not in str(e)
