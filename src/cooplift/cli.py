@@ -12,7 +12,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="markdown",
                   help="Simulate and control teams of quadcopters that carry a payload together.")
 from .hardware.cli import arm_app  # noqa: E402
 
@@ -147,8 +147,10 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
                                       "skipping its finished batches"),
           batch_size: Optional[int] = typer.Option(None, "--batch-size",
                                                    help="runs per batch (default: the spec's)")):
-    """Run a parameter sweep or Monte Carlo study: runs.parquet (one row per run), one file
-    per finished batch under batches/, summary plots under plots/.
+    """Run a parameter sweep or Monte Carlo study into runs.parquet, batches/ and plots/.
+
+    Writes one Parquet row per run, one file per finished batch under batches/ and summary
+    plots under plots/.
 
     Exit code 0 when every run completed, 1 when some failed (their rows say why), 2 for bad
     input, 130 when interrupted (finished batches are kept: continue with --resume)."""
