@@ -400,9 +400,7 @@ def _manipulators(t, y, p, dydt, sig, status, log, v_d, s, s1):
     """
     n, na, g = p.n, p.na, p.g
     A, P, D = p.agent, p.arm, p.dist
-    pay = n * na
-    tb = n * NS_AGENT
-    x_c, v_c = _get3(y, pay), _get3(y, pay + 3)
+    x_c = _get3(y, n * na)
     kL = dist.laplacian_index(t, D, n)   # the consensus graph in force (link-drop faults)
     col = p.arm_column
     fs = (0.0, 0.0, 0.0)
@@ -463,16 +461,24 @@ def _manipulators(t, y, p, dydt, sig, status, log, v_d, s, s1):
             sig[o + S_SIG] = sigma
             _put3(sig, o + S_FM, fm)
             _put3(sig, o + S_VM, x_dot)   # no velocity sensor: the estimator uses the command
-    w = dist.wind(t, D, n)
-    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c)
-    a_c = point_mass_acceleration(v3.add(fs, drag_c), p.M_c, g)
+    _point_payload(y, p, dydt, sig, log, s, fs, dist.wind(t, D, n), True)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _point_payload(y, p, dydt, sig, log, s, f_sum, w, drag):
+    """Translation of the payload under the contact forces f_sum, gravity (2.7) and, with
+    ``drag``, the wind's drag; its logged signals and the Lyapunov values (3.13), (4.12)."""
+    pay, tb = p.n * p.na, p.n * NS_AGENT
+    x_c, v_c = _get3(y, pay), _get3(y, pay + 3)
+    drag_c = dist.drag(dist.agent_row(p.dist, p.n, dist.A_DRAG), w, v_c) if drag else ZERO3
+    a_c = point_mass_acceleration(v3.add(f_sum, drag_c), p.M_c, p.g)
     _put3(dydt, pay, v_c)
     _put3(dydt, pay + 3, a_c)
     if log:
         _put3(sig, tb + G_XC, x_c)
         _put3(sig, tb + G_VC, v_c)
         _put3(sig, tb + G_AC, a_c)
-        _put3(sig, tb + G_FS, fs)
+        _put3(sig, tb + G_FS, f_sum)
         sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
         _put3(sig, tb + G_WIND, w)
         _put3(sig, tb + G_DRAGC, drag_c)
@@ -786,20 +792,9 @@ def evaluate(t, y, p, dydt, sig, status, log):
             if not p.n_extra:
                 _put3(sig, o + S_FRE, (np.nan, np.nan, np.nan))
 
-    drag_c = dist.drag(dist.agent_row(D, n, dist.A_DRAG), w, v_c) if hooks else ZERO3
-    a_c = point_mass_acceleration(v3.add((fs0, fs1, fs2), drag_c), p.M_c, g)
-    _put3(dydt, pay, v_c)
-    _put3(dydt, pay + 3, a_c)
-    if log:
-        _put3(sig, tb + G_XC, x_c)
-        _put3(sig, tb + G_VC, v_c)
-        _put3(sig, tb + G_AC, a_c)
-        _put3(sig, tb + G_FS, (fs0, fs1, fs2))
-        sig[tb + G_V1], sig[tb + G_V2] = lyapunov(y, p, sig, s)
-        if rigid:   # (3.13), (4.12) are about a point-mass payload
-            sig[tb + G_V1] = sig[tb + G_V2] = np.nan
-        _put3(sig, tb + G_WIND, w)
-        _put3(sig, tb + G_DRAGC, drag_c)
+    _point_payload(y, p, dydt, sig, log, s, (fs0, fs1, fs2), w, hooks)
+    if log and rigid:   # (3.13), (4.12) are about a point-mass payload
+        sig[tb + G_V1] = sig[tb + G_V2] = np.nan
 
 
 @njit(cache=True, error_model="numpy")
