@@ -268,16 +268,20 @@ def _noisy(seed):
 
 def test_same_seed_is_bit_identical_in_one_process_across_processes_and_in_a_batch(tmp_path):
     """Same scenario and seed: the same bits twice here, in a child process that compiles
-    everything afresh (an empty numba cache) and in one that loads that cache, and in a
-    batch next to other seeds."""
+    the integrator afresh (an empty numba cache) and in one that loads that cache, and in a
+    batch next to other seeds. The children integrate only (simulate's own chunks), so they
+    do not also compile the logging pass."""
     a, b = cl.simulate(_noisy(5)), cl.simulate(_noisy(5))
     assert np.array_equal(a.states, b.states)
     here = str(Path(__file__).parent)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     for run in ("fresh", "cached"):
-        code = (f"import numpy as np, cooplift as cl, sys; sys.path.insert(0, {here!r}); "
-                f"from test_robustness import _noisy; "
-                f"np.save({str(tmp_path / run)!r}, cl.simulate(_noisy(5)).states)")
+        code = (f"import numpy as np, sys; sys.path.insert(0, {here!r}); "
+                f"from test_robustness import _noisy; from cooplift.scenario import build; "
+                f"from cooplift.simulate import _integrate, output_grid; "
+                f"sc = _noisy(5); p, y0 = build(sc); "
+                f"Y = _integrate(p, y0, sc.simulation, output_grid(sc.simulation)[0], None)[1]; "
+                f"np.save({str(tmp_path / run)!r}, Y)")
         subprocess.run([sys.executable, "-c", code], check=True, timeout=900, env=env)
         assert np.array_equal(np.load(tmp_path / f"{run}.npy"), a.states), run
     batch = simulate_batch([_noisy(6), _noisy(5), _noisy(5)], [], every=1)
