@@ -207,15 +207,13 @@ def test_extreme_simulation_settings_run_or_are_rejected(extreme):
     (dt = 1e-300 was accepted and overflowed an integer in simulate)."""
     for name in SEEDS:
         for key in DOCS[name]["simulation"]:
-            doc = copy.deepcopy(DOCS[name])
-            if isinstance(doc["simulation"][key], bool) or not isinstance(
-                    doc["simulation"][key], (int, float)):
+            v = DOCS[name]["simulation"][key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
                 continue
-            doc["simulation"][key] = extreme
-            if key != "t_final":
-                doc["simulation"]["t_final"] = 0.05
-                doc["simulation"]["output_dt"] = min(doc["simulation"].get("output_dt", 0.01),
-                                                     0.05) if key != "output_dt" else extreme
+            doc = copy.deepcopy(DOCS[name])
+            sim = doc["simulation"]
+            sim["t_final"], sim["output_dt"] = 0.05, 0.01   # a short run
+            sim[key] = extreme
             try:
                 sc = cl.scenario.from_dict(doc, "s.toml")
             except ScenarioError:
