@@ -33,7 +33,8 @@ def main():
     for threads in (1, 2):
         rows.append((f"one batched call, {threads} thread{'s' * (threads > 1)}",
                      timed(lambda: simulate_batch(scs, METRICS, threads=threads))))
-    print(f"thesis/4.2.5, {B} runs of 20 s, RK4 dt = 2 ms")
+    sim = base.simulation
+    print(f"thesis/4.2.5, {B} runs of 20 s, {sim.method} at dt = {sim.dt * 1e3:g} ms")
     print("| mode | wall (s) | runs/s | scenario-s per wall-s | speed-up |")
     print("|---|---|---|---|---|")
     for name, wall in rows:

@@ -1,6 +1,8 @@
-"""Speed of the compiled core on thesis scenarios: cold and warm times, real-time factor,
-steps, and the deviation from a scipy DOP853 reference (rtol 1e-10) on the same right-hand
-side. Prints a table; run with `python benchmarks/bench_core.py`."""
+"""Speed of the compiled core on thesis scenarios: cold and warm times, real-time factor and
+steps of each integrator (the scenario's own, RK4 at 1 and 2 ms, RK8 at 10 ms, adaptive
+Dormand-Prince), with its error against a scipy DOP853 reference (rtol 1e-10) on the same
+right-hand side: in the final state, and in the contact forces over the whole run. Prints a
+table; run with `python benchmarks/bench_core.py`."""
 
 from __future__ import annotations
 
@@ -47,6 +49,12 @@ def deviation(p, y, y_ref) -> float:
     # for the kinematic-level aerial manipulators of 6.4.2
 
 
+def force_error(p, t, Y, F_ref) -> float:
+    """Largest contact-force error (N) over the output grid against the reference forces."""
+    S = integrate.signals(t, Y, t.size, system.signal_size(p), p)
+    return float(np.abs(split_signals(S, p.n)["f"] - F_ref).max())
+
+
 def main():
     rows = []
     for name in SCENARIOS:
@@ -55,35 +63,46 @@ def main():
             cold_compile = cold_seconds(name, cache)    # compiles and fills the cache
             cold_cached = cold_seconds(name, cache)     # second run: import + cache load
         p, y0 = build(sc)
-        T = sc.simulation.t_final
+        sim = sc.simulation
+        T = sim.t_final
+        t_out = np.arange(int(round(T / sim.output_dt)) + 1) * sim.output_dt
         t0 = time.perf_counter()
         sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, T), y0, method="DOP853",
-                        rtol=1e-10, atol=1e-12)
+                        rtol=1e-10, atol=1e-12, t_eval=t_out)
         scipy_s = time.perf_counter() - t0
         y_ref = sol.y[:, -1]
-        for dt in sorted({0.001, 0.002, sc.simulation.dt}):   # and the scenario's own step
-            n = int(round(T / dt))
-            integrate.rk4(y0, 0.0, dt, 2, 1, p)
+        S_ref = integrate.signals(t_out, sol.y.T.copy(), t_out.size, system.signal_size(p), p)
+        F_ref = split_signals(S_ref, p.n)["f"]
+        # RK4 at 1 and 2 ms as the baseline, RK8 at 10 ms, and the scenario's own setting (*)
+        runs = {("rk4", 0.001), ("rk4", 0.002), ("rk8", 0.01), (sim.method, sim.dt)}
+        for method, dt in sorted(r for r in runs if r[0] in integrate.TABLEAUX):
+            tab = integrate.TABLEAUX[method]
+            stride = int(round(sim.output_dt / dt))
+            integrate.fixed_step(y0, 0.0, dt, 2, 1, p, tab)
             best = np.inf
             for _ in range(5):
                 t0 = time.perf_counter()
-                _, Y, _, _ = integrate.rk4(y0, 0.0, dt, 2, n, p)
+                Tr, Y, _, _ = integrate.fixed_step(y0, 0.0, dt, t_out.size, stride, p, tab)
                 best = min(best, time.perf_counter() - t0)
-            rows.append((name, f"rk4 {dt * 1e3:g} ms", cold_compile, cold_cached, best, T / best,
-                         n, deviation(p, Y[-1], y_ref), scipy_s / best))
-        _, Y, _, _, steps = integrate.dopri5(y0, np.array([0.0, T]), 1e-9, 1e-12, 1e-4, 10**8, p)
+            own = "*" if (method, dt) == (sim.method, sim.dt) else ""
+            rows.append((name, f"{own}{method} {dt * 1e3:g} ms", cold_compile, cold_cached, best,
+                         T / best, int(round(T / dt)), deviation(p, Y[-1], y_ref),
+                         force_error(p, Tr, Y, F_ref), scipy_s / best))
+        _, Y, _, _, steps = integrate.dopri5(y0, t_out, 1e-9, 1e-12, 1e-4, 10**8, p)
         t0 = time.perf_counter()
-        integrate.dopri5(y0, np.array([0.0, T]), 1e-9, 1e-12, 1e-4, 10**8, p)
+        integrate.dopri5(y0, t_out, 1e-9, 1e-12, 1e-4, 10**8, p)
         w = time.perf_counter() - t0
         rows.append((name, "dopri5 rtol 1e-9", cold_compile, cold_cached, w, T / w, steps,
-                     deviation(p, Y[-1], y_ref), scipy_s / w))
+                     deviation(p, Y[-1], y_ref), force_error(p, t_out, Y, F_ref), scipy_s / w))
         rows.append((name, "scipy DOP853 1e-10", float("nan"), float("nan"), scipy_s, T / scipy_s,
-                     sol.nfev, 0.0, 1.0))
+                     sol.nfev, 0.0, 0.0, 1.0))
     head = ("scenario", "integrator", "cold s", "cold cached s", "warm s", "real-time x",
-            "steps", "rel. dev", "x scipy")
-    print(" | ".join(f"{h:>14s}" for h in head))
+            "steps", "rel. dev", "force err N", "x scipy")
+    print("* the scenario's own integrator; rel. dev: final state; force err: largest contact-"
+          "force error over the run at the output times; both against scipy DOP853")
+    print(" | ".join(f"{h:>{18 if k == 1 else 14}s}" for k, h in enumerate(head)))
     for r in rows:
-        print(" | ".join([f"{r[0]:>14s}", f"{r[1]:>14s}"] + [f"{v:14.3g}" for v in r[2:]]))
+        print(" | ".join([f"{r[0]:>14s}", f"{r[1]:>18s}"] + [f"{v:14.3g}" for v in r[2:]]))
     print(f"one am_dynamics call (6.41), 8 coordinates: {am_dynamics_us():.2f} us in a compiled "
           "loop (benchmarks/bench_manipulator.py has the parts)")
 

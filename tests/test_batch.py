@@ -75,12 +75,13 @@ def test_failed_run_has_status_and_no_metrics(mixed):
     assert not traj.ok
     assert res.report(1) == traj.meta["status"]
     assert res.report(1)["code"] == system.FZ_NONPOSITIVE
-    assert res.report(1)["time"] == pytest.approx(0.746, abs=1e-3)
+    # the start of the failing step: F_z of the printed law turns negative at 0.746 s
+    assert 0.746 - bad.simulation.dt - 1e-3 < res.report(1)["time"] < 0.746 + 1e-3
     assert np.isnan(res.metrics[1]).all()
     assert np.array_equal(res.final[1], traj.states[-1])
     assert not np.isnan(res.metrics[0]).any()
 
 
 def test_dopri5_variant_is_rejected(mixed):
-    with pytest.raises(ValueError, match="simulation.method: the batch engine integrates with rk4"):
+    with pytest.raises(ValueError, match="simulation.method: the batch engine integrates with a fixed step"):
         simulate_batch([cl.variant(mixed[0], {"simulation.method": "dopri5"})], METRICS)

@@ -37,7 +37,9 @@ def test_run_writes_trajectory_summary_and_figures(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["scenario"] == "thesis/3.2.2"
     assert {"final", "claims", "timing"} <= set(s)
-    assert {"wall_s", "compile_s", "steps"} <= set(s["timing"]) and s["timing"]["steps"] == 10000
+    sim = cl.load_scenario("thesis/3.2.2").simulation
+    assert {"wall_s", "compile_s", "steps"} <= set(s["timing"])
+    assert s["timing"]["steps"] == round(sim.t_final / sim.dt)
     assert all(c["passed"] for c in s["claims"]) and len(s["claims"]) >= 10
     assert set(s["claims"][0]) >= {"name", "expected", "measured", "tolerance", "passed"}
     assert s["final"]["thrust"][0] == pytest.approx(14.85, abs=0.01)

@@ -27,12 +27,12 @@ def reference_322():
     return p, y0, sol.y[:, -1]
 
 
-@pytest.mark.parametrize("method", ["rk4", "dopri5"])
-def test_integrators_agree_with_dop853(reference_322, method):
+@pytest.mark.parametrize("method, dt", [("rk4", 0.002), ("rk8", 0.01), ("dopri5", None)])
+def test_integrators_agree_with_dop853(reference_322, method, dt):
     p, y0, y_ref = reference_322
-    dt = cl.load_scenario("thesis/3.2.2").simulation.dt
-    if method == "rk4":      # the scenario's documented step
-        _, Y, rows, status = integrate.rk4(y0, 0.0, dt, 2, int(round(20.0 / dt)), p)
+    if dt is not None:
+        _, Y, rows, status = integrate.fixed_step(y0, 0.0, dt, 2, int(round(20.0 / dt)), p,
+                                                  integrate.TABLEAUX[method])
     else:
         _, Y, rows, status, _ = integrate.dopri5(y0, np.array([0.0, 20.0]), 1e-9, 1e-12,
                                                  1e-4, 10**7, p)
@@ -43,22 +43,54 @@ def test_integrators_agree_with_dop853(reference_322, method):
         assert rel < 1e-6, (name, rel)
 
 
-def test_whole_run_agrees_with_dop853_through_the_transient():
-    """Final values hide a too-coarse step (RK4 damps the ~40 Hz agent-payload spring modes:
+@pytest.mark.parametrize("name", ["thesis/3.2.2", "thesis/4.2.5"])
+def test_whole_run_agrees_with_dop853_through_the_transient(name):
+    """Final values hide a too-coarse step (RK4 damps the 290 rad/s agent-payload spring modes:
     at 5 ms the transient contact forces are off by 1.4 N while the final state agrees to
-    1e-7). Measured over the first 3 s: 0.065 N at 2 ms, 0.004 N at 1 ms."""
-    sc = cl.variant(cl.load_scenario("thesis/3.2.2"), {"simulation.t_final": 3.0})
+    1e-7). Measured over the first 3 s of 3.2.2 (4.2.5): RK4 0.065 N (0.044) at 2 ms and
+    0.004 N at 1 ms; RK8 at the scenario's 10 ms 0.017 N (0.019)."""
+    sc = cl.variant(cl.load_scenario(name), {"simulation.t_final": 3.0})
+    assert (sc.simulation.method, sc.simulation.dt) == ("rk8", 0.01)
     p, y0 = build(sc)
     t = np.arange(0.0, 3.0 + 1e-9, 0.01)
     sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, 3.0), y0, method="DOP853",
                     rtol=1e-10, atol=1e-12, t_eval=t)
     ref = split_signals(integrate.signals(t, sol.y.T.copy(), t.size, system.signal_size(p), p),
                         p.n)
-    for dt, tol in ((sc.simulation.dt, 0.1), (1e-3, 0.01)):
-        T, Y, rows, _ = integrate.rk4(y0, 0.0, dt, t.size, int(round(0.01 / dt)), p)
+    for method, dt, tol in (("rk8", 0.01, 0.03), ("rk4", 0.002, 0.1), ("rk4", 1e-3, 0.01)):
+        T, Y, rows, _ = integrate.fixed_step(y0, 0.0, dt, t.size, int(round(0.01 / dt)), p,
+                                             integrate.TABLEAUX[method])
         got = split_signals(integrate.signals(T, Y, rows, system.signal_size(p), p), p.n)
-        assert np.abs(got["f"] - ref["f"]).max() < tol, dt
-        assert np.abs(got["v"] - ref["v"]).max() < tol / 100, dt
+        assert np.abs(got["f"] - ref["f"]).max() < tol, (method, dt)
+        assert np.abs(got["v"] - ref["v"]).max() < tol / 100, (method, dt)
+
+
+@pytest.mark.parametrize("method, order", [("rk4", 4), ("rk8", 8)])
+def test_fixed_step_methods_converge_at_their_order(method, order):
+    """Halving the step divides the error at t = 0.3 s of 4.2.5 by 2^order (a wrong
+    coefficient in a tableau drops the order). Steps small enough for the asymptotic regime
+    (RK4 1 ms down, RK8 5 ms down on the 290 rad/s modes) and large enough to stay above
+    rounding (RK8's error at 1.25 ms is 3e-10)."""
+    p, y0 = build(cl.load_scenario("thesis/4.2.5"))
+    sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, 0.3), y0, method="DOP853",
+                    rtol=1e-13, atol=1e-14)
+    errors = []
+    for k in range(3):
+        n = {"rk4": 300, "rk8": 60}[method] * 2**k
+        _, Y, _, _ = integrate.fixed_step(y0, 0.0, 0.3 / n, 2, n, p, integrate.TABLEAUX[method])
+        errors.append(np.abs(Y[-1] - sol.y[:, -1]).max())
+    rates = np.log2(np.array(errors[:-1]) / errors[1:])
+    assert np.all(np.abs(rates - order) < 0.5), (errors, rates)
+
+
+def test_fixed_step_tableaux_meet_the_quadrature_order_conditions():
+    """b . c^k = 1 / (k + 1) up to the order, and c the row sums of A (explicit methods)."""
+    for method, order in (("rk4", 4), ("rk8", 8)):
+        A, B, C = integrate.TABLEAUX[method]
+        assert np.allclose(np.triu(A), 0.0)
+        for k in range(order):
+            assert abs(B @ C**k - 1 / (k + 1)) < 1e-14, (method, k)
+        assert abs(B @ C**order - 1 / (order + 1)) > 1e-6   # and no higher: the order is exact
 
 
 def test_lyapunov_function_never_increases_with_ideal_actuation():

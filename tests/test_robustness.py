@@ -3,6 +3,7 @@ differentiator, determinism, and one-line errors for the new scenario blocks."""
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -379,14 +380,17 @@ def test_nonfinite_state_stops_the_run_with_time_signal_and_value():
 
 
 def test_cli_exits_1_on_a_non_positive_vertical_force_and_keeps_the_trajectory(tmp_path):
-    """The printed PD law (2.16) drives F_z through zero at 0.746 s (docs/thesis-notes.md)."""
+    """The printed PD law (2.16) drives F_z through zero at 0.746 s (docs/thesis-notes.md);
+    the run stops at the start of the step in which that happens."""
     src = cl.scenario._resolve("thesis/3.2.2").read_text()
     f = tmp_path / "s.toml"
     f.write_text(src.replace('form = "corrected"', 'form = "printed"'))
     r = cooplift_run(f, tmp_path / "o")
     assert r.returncode == 1
-    assert "run stopped at t = 0.7460 s: agent 1: the commanded vertical force" in r.stderr
+    stop = re.search(r"run stopped at t = (\S+) s: agent 1: the commanded vertical force", r.stderr)
+    dt = cl.load_scenario("thesis/3.2.2").simulation.dt
+    assert stop and 0.746 - dt < float(stop.group(1)) <= 0.746, r.stderr
     assert "F_cmd = -" in r.stderr and "Traceback" not in r.stderr
     traj = cl.Trajectory.load(tmp_path / "o" / "trajectory.npz")
-    assert traj.t[-1] == pytest.approx(0.74) and not traj.ok
+    assert traj.t[-1] == pytest.approx(float(stop.group(1))) and not traj.ok
     assert np.all(np.isfinite(traj.states))

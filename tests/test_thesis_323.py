@@ -46,7 +46,7 @@ def test_desired_attitude_rates_match_finite_differences_along_the_run(run_323):
         now = _signals_at(p, y, t)
 
         def Rd_at(h):
-            y_h = integrate.rk4(y, t, h / 20, 2, 20, p)[1][-1]
+            y_h = integrate.fixed_step(y, t, h / 20, 2, 20, p, integrate.TABLEAUX["rk4"])[1][-1]
             return _signals_at(p, y_h, t + h)["R_des"]
 
         Rd = now["R_des"]

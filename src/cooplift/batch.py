@@ -1,7 +1,7 @@
 """Batched simulation: many variants of a scenario in one compiled call, in parallel over the
 batch (``numba.prange``), each reduced to a few metrics on the fly (DESIGN.md section 4).
 
-Each variant is integrated by the same compiled :func:`integrate.rk4`, in the same chunks as
+Each variant is integrated by the same compiled :func:`integrate.fixed_step`, in the same chunks as
 :func:`simulate.simulate`, so its states are bitwise those of a single run. Its signals are
 computed at the output times by :func:`integrate.signals` one row at a time and reduced to
 metrics (final value, maximum, settling time) without storing the trajectory; coarse state
@@ -25,7 +25,7 @@ from numba import njit, prange
 from numba.typed import List
 
 from . import system
-from .integrate import rk4, signals
+from .integrate import TABLEAUX, fixed_step, signals
 from .scenario import Scenario, build
 from .simulate import chunk_edges, output_grid, status_report
 from .system import G_VC, G_VD, NS_AGENT, OK, S_FE, S_MH, S_R, S_T, S_XI
@@ -118,9 +118,10 @@ def quantity(q, s, p):
 
 
 @njit(cache=True, error_model="numpy")
-def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, coarse_t,
-            coarse):
-    """One variant: RK4 in the chunks ``edges`` of :func:`simulate.simulate`, metrics of
+def run_one(p, y0, edges, dt, output_dt, stride, tableau, table, metrics, final, every,
+            coarse_t, coarse):
+    """One variant: the fixed-step method ``tableau`` in the chunks ``edges`` of
+    :func:`simulate.simulate`, metrics of
     ``table`` (rows [quantity, reduction, band]) into ``metrics``, last valid state into
     ``final``, every ``every``-th output time and state into ``coarse_t``, ``coarse``.
     Returns the status."""
@@ -133,7 +134,7 @@ def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, c
     rows = n_out
     for c in range(edges.size - 1):
         a, b = edges[c], edges[c + 1]
-        Tc, Yc, r, status = rk4(Y[a], a * output_dt, dt, b - a + 1, stride, p)
+        Tc, Yc, r, status = fixed_step(Y[a], a * output_dt, dt, b - a + 1, stride, p, tableau)
         T[a:a + r] = Tc[:r]
         Y[a:a + r] = Yc[:r]
         if status[0] != OK:
@@ -171,12 +172,13 @@ def run_one(p, y0, edges, dt, output_dt, stride, table, metrics, final, every, c
 
 
 @njit(cache=True, error_model="numpy", parallel=True, nogil=True)
-def _run_group(params, y0s, edges, dts, output_dts, strides, table, metrics, status, finals,
-               every, coarse_t, coarse):
+def _run_group(params, y0s, edges, dts, output_dts, strides, tableaux, table, metrics, status,
+               finals, every, coarse_t, coarse):
     for j in prange(len(params)):
         b = np.int64(j)   # typed lists index by signed integers
         status[b] = run_one(params[b], y0s[b], edges[b], dts[b], output_dts[b], strides[b],
-                            table, metrics[b], finals[b], every, coarse_t[b], coarse[b])
+                            tableaux[b], table, metrics[b], finals[b], every, coarse_t[b],
+                            coarse[b])
 
 
 # numba's default (workqueue) threading layer must not be entered by two threads at once,
@@ -194,16 +196,16 @@ def normalized(p: system.Params) -> system.Params:
 
 def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int = 0,
                    threads: Optional[int] = None) -> BatchResult:
-    """Simulate every scenario (RK4, as :func:`simulate.simulate` does) in compiled calls
+    """Simulate every scenario (as :func:`simulate.simulate` does) in compiled calls
     parallel over the batch, and reduce each run to ``metrics``.
 
     ``every`` > 0 also keeps every ``every``-th output row of the states. ``threads`` sets
     numba's thread count for the call (default: numba's, all cores).
     """
     for sc in scenarios:
-        if sc.simulation.method != "rk4":
-            raise ValueError(f"{sc.name}: simulation.method: the batch engine integrates with "
-                             f"rk4, not {sc.simulation.method}")
+        if sc.simulation.method not in TABLEAUX:
+            raise ValueError(f"{sc.name}: simulation.method: the batch engine integrates with a "
+                             f"fixed step ({', '.join(TABLEAUX)}), not {sc.simulation.method}")
     B = len(scenarios)
     table = np.array([m.row() for m in metrics], dtype=float).reshape(len(metrics), 3)
     built = [build(sc) for sc in scenarios]
@@ -231,7 +233,9 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
                            List(chunk_edges(grids[b][0]) for b in idx),
                            np.array([scenarios[b].simulation.dt for b in idx]),
                            np.array([scenarios[b].simulation.output_dt for b in idx]),
-                           np.array([grids[b][1] for b in idx]), table, m, st,
+                           np.array([grids[b][1] for b in idx]),
+                           List(TABLEAUX[scenarios[b].simulation.method] for b in idx), table, m,
+                           st,
                            List(out.final[b] for b in idx), every,
                            List(out.t[b] if every > 0 else np.empty(0) for b in idx),
                            List(out.states[b] if every > 0 else np.empty((0, built[b][1].size))

@@ -1,6 +1,7 @@
-"""Compiled integrators of the closed loop: fixed-step RK4 and adaptive Dormand-Prince 5(4).
+"""Compiled integrators of the closed loop: fixed-step explicit Runge-Kutta (RK4, RK8) and
+adaptive Dormand-Prince 5(4).
 
-Both store the state on a uniform output grid, stop at the first failure that the right-hand
+All store the state on a uniform output grid, stop at the first failure that the right-hand
 side reports (or a non-finite state) and return how far they got, so the caller can report the
 time, the signal and the value instead of returning garbage.
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy.integrate import DOP853
 
 from .system import NONFINITE, OK, STEP_LIMIT, evaluate, project, signal_size
 
@@ -37,13 +39,29 @@ def _check(y, status):
     return status[0] == OK
 
 
-_RK4_C = (0.0, 0.5, 0.5, 1.0)
-_RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+def _tableau(A, B):
+    """Butcher tableau (A, B, C) of an explicit Runge-Kutta method, C the row sums of A."""
+    A = np.array(A, dtype=float)
+    return A, np.array(B, dtype=float), A.sum(axis=1)
+
+
+#: Fixed-step explicit Runge-Kutta methods by name: the classical fourth-order method, and the
+#: eighth-order solution of Dormand and Prince's 8(5,3) pair (the tableau of scipy's DOP853)
+#: without its error control. At the same error RK8 takes far fewer evaluations where the
+#: step is set by accuracy, not stability: 4.2.5 has lightly damped 290 rad/s spring modes
+#: (-1 +/- 290j 1/s), which RK4 resolves at 2 ms (4 evaluations per step) and RK8 more
+#: accurately at 10 ms (12 evaluations per step), 0.6 times the work.
+TABLEAUX = {
+    "rk4": _tableau([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]],
+                    [1 / 6, 1 / 3, 1 / 3, 1 / 6]),
+    "rk8": _tableau(DOP853.A[:DOP853.n_stages, :DOP853.n_stages], DOP853.B),
+}
 
 
 @njit(cache=True, error_model="numpy")
-def rk4(y0, t0, dt, n_out, stride, p):
-    """Classical RK4 with step ``dt``, storing every ``stride`` steps, ``n_out`` rows in all.
+def fixed_step(y0, t0, dt, n_out, stride, p, tableau):
+    """Explicit Runge-Kutta with step ``dt`` and Butcher ``tableau`` = (A, B, C) (one of
+    :data:`TABLEAUX`), storing every ``stride`` steps, ``n_out`` rows in all.
 
     Returns ``(t, Y, n_rows, status)``: rows ``[:n_rows]`` are valid; on failure the last valid
     row is the state just before the failing step and ``status`` = [code, agent, value, time].
@@ -54,42 +72,48 @@ def rk4(y0, t0, dt, n_out, stride, p):
     status = np.zeros(4)
     Y[0] = y0
     T[0] = t0
-    rows = _rk4_steps(y0.copy(), t0, dt, stride, p, Y, T, status,
-                      np.full(signal_size(p), np.nan), np.empty((4, m)), np.empty(m),
-                      np.empty(m))
+    A, B, C = tableau
+    rows = _steps(y0.copy(), t0, dt, stride, p, A, B, C, Y, T, status,
+                  np.full(signal_size(p), np.nan), np.empty((B.size, m)), np.empty(m),
+                  np.empty(m))
     return T, Y, rows, status
 
 
 # The stepping loop runs without reference counting (_nrt=False, everything preallocated by
-# rk4 above): the closed loop inlined here is too large for numba's reference-count pruning,
-# and the increments and decrements of its array arguments took a fifth of the time. No
-# fastmath: "contract" fuses multiply-adds differently when this code is compiled fresh or
+# fixed_step above): the closed loop inlined here is too large for numba's reference-count
+# pruning, and the increments and decrements of its array arguments took a fifth of the time.
+# No fastmath: "contract" fuses multiply-adds differently when this code is compiled fresh or
 # linked from numba's cache (3e-9 apart over a run), and the other flags bought nothing.
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4_steps(y, t0, dt, stride, p, Y, T, status, sig, K, ys, y_new):
-    """Fill rows 1.. of ``Y`` and ``T`` (see :func:`rk4`); returns the number of valid rows.
-    The closed loop is called from one place and inlined there: passing the parameter record
-    to a separate function costs more than the right-hand side itself."""
+def _steps(y, t0, dt, stride, p, A, B, C, Y, T, status, sig, K, ys, y_new):
+    """Fill rows 1.. of ``Y`` and ``T`` (see :func:`fixed_step`); returns the number of valid
+    rows. The closed loop is called from one place and inlined there: passing the parameter
+    record to a separate function costs more than the right-hand side itself."""
     m = y.size
     t = t0
     for k in range(1, Y.shape[0]):
         for _ in range(stride):
-            for st in range(4):
-                h = _RK4_C[st] * dt
-                if st == 0:
+            for st in range(B.size):
+                for j in range(m):
+                    ys[j] = y[j]
+                for s in range(st):
+                    if A[st, s] != 0.0:    # most of RK8's A is zero
+                        h = A[st, s] * dt
+                        for j in range(m):
+                            ys[j] += h * K[s, j]
+                evaluate(t + C[st] * dt, ys, p, K[st], sig, status, False)
+            for j in range(m):
+                y_new[j] = 0.0
+            for s in range(B.size):
+                if B[s] != 0.0:
                     for j in range(m):
-                        ys[j] = y[j]
-                else:
-                    for j in range(m):
-                        ys[j] = y[j] + h * K[st - 1, j]
-                evaluate(t + h, ys, p, K[st], sig, status, False)
+                        y_new[j] += B[s] * K[s, j]
             # One finiteness flag per step. An and-reduction vectorizes; the sum of the states
             # this used to test did not (a floating-point reduction keeps its order), and it
             # cost 7 % of the step.
             finite = True
             for j in range(m):
-                y_new[j] = y[j] + dt * (_RK4_B[0] * K[0, j] + _RK4_B[1] * K[1, j]
-                                        + _RK4_B[2] * K[2, j] + _RK4_B[3] * K[3, j])
+                y_new[j] = y[j] + dt * y_new[j]
                 finite &= abs(y_new[j]) < np.inf
             project(y_new, p)
             if not (finite and status[0] == OK) and not _check(y_new, status):
@@ -123,7 +147,7 @@ _E = _B - np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200,
 def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
     """Adaptive Dormand-Prince 5(4) with the usual error norm; steps land on ``t_out``.
 
-    Returns ``(t_out, Y, n_rows, status, n_steps)`` like :func:`rk4`.
+    Returns ``(t_out, Y, n_rows, status, n_steps)`` like :func:`fixed_step`.
     """
     m = y0.size
     n_out = t_out.size
@@ -146,7 +170,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p):
                 return t_out, Y, k, status, steps
             last = t + h >= t_out[k]
             hs = t_out[k] - t if last else h
-            for s in range(7):   # one call site, inlined (see rk4)
+            for s in range(7):   # one call site, inlined (see fixed_step)
                 ys = y.copy()
                 for j in range(s):
                     if _A[s, j] != 0.0:

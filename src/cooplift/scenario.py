@@ -99,15 +99,16 @@ def reference_table(targets) -> np.ndarray:
     return np.array(rows, dtype=float)
 
 
-MAX_STEPS = 1e9   # integrator steps of one run (about an hour of RK4 for three agents)
+MAX_STEPS = 1e9   # integrator steps of one run (about 40 min of RK4 for three agents)
 MAX_ROWS = 1e6    # logged rows of one run (a few GB of signals for six agents)
 
 
 class Simulation(_Model):
     t_final: Pos = 20.0
-    dt: Pos = 0.002                 # RK4 step (s)
+    dt: Pos = 0.002                 # step of rk4 and rk8, first step of dopri5 (s)
     output_dt: Pos = 0.01           # logging interval (s)
-    method: Literal["rk4", "dopri5"] = "rk4"
+    # fixed-step RK4 or RK8 (integrate.TABLEAUX), or adaptive Dormand-Prince 5(4) at rtol, atol
+    method: Literal["rk4", "rk8", "dopri5"] = "rk4"
     rtol: Pos = 1e-8
     atol: Pos = 1e-10
     gravity: Pos = 9.81

@@ -97,15 +97,15 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
 
 
 def _warm(p, y0, method):
-    if method == "rk4":
-        integrate.rk4(y0, 0.0, 1e-6, 2, 1, p)
+    if method in integrate.TABLEAUX:
+        integrate.fixed_step(y0, 0.0, 1e-6, 2, 1, p, integrate.TABLEAUX[method])
     else:
         integrate.dopri5(y0, np.array([0.0, 1e-6]), 1e-6, 1e-9, 1e-7, 10, p)
     integrate.signals(np.zeros(1), y0[None, :], 1, system.signal_size(p), p)
 
 
 def output_grid(sim) -> tuple[int, int]:
-    """Number of output rows of a run and RK4 steps per output interval."""
+    """Number of output rows of a run and fixed steps per output interval."""
     return int(round(sim.t_final / sim.output_dt)) + 1, int(round(sim.output_dt / sim.dt))
 
 
@@ -126,8 +126,9 @@ def _integrate(p, y0, sim, n_out, progress):
     status = np.zeros(4)
     for a, b in zip(edges[:-1], edges[1:]):
         t_a = a * sim.output_dt
-        if sim.method == "rk4":
-            Tc, Yc, rows, status = integrate.rk4(Y[a], t_a, sim.dt, b - a + 1, stride, p)
+        if sim.method in integrate.TABLEAUX:
+            Tc, Yc, rows, status = integrate.fixed_step(Y[a], t_a, sim.dt, b - a + 1, stride, p,
+                                                        integrate.TABLEAUX[sim.method])
             steps += (rows - 1) * stride
         else:
             t_out = np.arange(a, b + 1) * sim.output_dt

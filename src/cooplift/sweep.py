@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from . import __version__
 from .batch import QUANTITIES, REDUCTIONS, Metric, simulate_batch
+from .integrate import TABLEAUX
 from .scenario import ScenarioError, apply_overrides, from_dict, read_document, tomllib
 
 #: Columns every run has besides its parameters and metrics.
@@ -291,9 +292,9 @@ def load_spec(path: str | Path, batch_size: Optional[int] = None) -> Plan:
         sc = from_dict(doc, spec.base)
     except ScenarioError as e:
         raise SweepError(f"{path}: base: {e}") from None
-    if sc.simulation.method != "rk4":
-        raise SweepError(f"{path}: base: simulation.method: sweeps integrate with rk4, "
-                         f"not {sc.simulation.method}")
+    if sc.simulation.method not in TABLEAUX:
+        raise SweepError(f"{path}: base: simulation.method: sweeps integrate with a fixed step "
+                         f"({', '.join(TABLEAUX)}), not {sc.simulation.method}")
     for k, p in enumerate(spec.parameters):
         try:
             from_dict(apply_overrides(doc, {q: p.example() for q in p.paths}), spec.base)
