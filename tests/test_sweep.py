@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -48,6 +49,19 @@ def spec_file(tmp_path, name="spec.toml", seed=7, samples=4, batch=3, t_final=0.
     path = tmp_path / name
     path.write_text(SPEC.format(seed=seed, samples=samples, batch=batch, t_final=t_final))
     return path
+
+
+SHIPPED = Path(__file__).parent.parent / "sweeps"
+
+
+@pytest.mark.parametrize("name, method, dt", [("monte-carlo", "rk4", 0.005),
+                                              ("mass-gain", "rk8", 0.01)])
+def test_shipped_specs_load_and_integrate_as_documented(name, method, dt):
+    """The specs under sweeps/ validate, and their runs use the step their comments state
+    (monte-carlo overrides its base's RK8 at 10 ms with RK4 at 5 ms)."""
+    plan = load_spec(SHIPPED / f"{name}.toml")
+    sim = plan.scenario(*plan.draws(plan.n_runs - 1)).simulation
+    assert (sim.method, sim.dt, sim.t_final) == (method, dt, 20.0)
 
 
 def cooplift(*args, **kw):
@@ -97,6 +111,7 @@ BAD = [
 
 
 @pytest.mark.parametrize("label, edit, message", BAD, ids=[b[0] for b in BAD])
+
 def test_bad_spec_is_rejected_naming_the_field(tmp_path, label, edit, message):
     path = tmp_path / "bad.toml"
     path.write_text(edit(SPEC.format(seed=1, samples=2, batch=2, t_final=0.5)))
