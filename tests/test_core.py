@@ -1,12 +1,15 @@
 """The compiled core: integrators against scipy DOP853, Lyapunov monotonicity, failure reports."""
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 import cooplift as cl
 from cooplift import integrate, system
-from cooplift.scenario import build
+from cooplift.scenario import ScenarioWarning, build
 from cooplift.trajectory import split_signals
 
 from _support import constant_setpoints, max_rel_increase
@@ -91,6 +94,34 @@ def test_fixed_step_tableaux_meet_the_quadrature_order_conditions():
         for k in range(order):
             assert abs(B @ C**k - 1 / (k + 1)) < 1e-14, (method, k)
         assert abs(B @ C**order - 1 / (order + 1)) > 1e-6   # and no higher: the order is exact
+
+
+def test_stability_functions_are_those_of_the_methods():
+    """RK4's R(z) is the degree-4 Taylor polynomial of e^z, whose imaginary-axis bound is
+    2 sqrt(2); RK8's agrees with e^z to order 8 (its error falls as z^9)."""
+    rk4, rk8 = integrate.TABLEAUX["rk4"], integrate.TABLEAUX["rk8"]
+    z = np.array([0.3, -2.0, 1.5j, -1 + 2j])
+    assert np.allclose(integrate.amplification(rk4, z), 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24,
+                       rtol=1e-14)
+    assert abs(abs(integrate.amplification(rk4, 2j * np.sqrt(2))) - 1) < 1e-12
+    for x in (0.4, -0.4, 0.4j):   # smaller |z| reach rounding
+        err = [abs(integrate.amplification(rk8, x / k) - np.exp(x / k)) for k in (1, 2)]
+        assert abs(np.log2(err[0] / err[1]) - 9) < 0.3, x
+
+
+def test_a_step_beyond_the_stability_of_a_mode_is_warned_with_one_that_is_not():
+    """4.2.5 with 8 times the contact stiffness: its spring modes move from 290 to 817 rad/s,
+    beyond RK8's stability at 10 ms (|lambda| dt = 8.2, the bound is 5.96). The run diverges,
+    and the warning names simulation.dt and the largest stable step; 5 ms runs, unwarned."""
+    sc = cl.load_scenario("thesis/4.2.5", {"contact.stiffness": 2e5, "simulation.t_final": 1.0})
+    with pytest.warns(ScenarioWarning, match="simulation.dt: rk8 at 0.01 s multiplies") as rec:
+        traj = cl.simulate(sc)
+    assert not traj.ok and traj.meta["warnings"] == [str(rec[0].message)]
+    bound = float(re.search(r"dt <= (\S+) s", str(rec[0].message)).group(1))
+    assert bound == pytest.approx(5.96 / 817, rel=0.02)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ScenarioWarning)
+        assert cl.simulate(cl.variant(sc, {"simulation.dt": 0.005})).ok
 
 
 def test_lyapunov_function_never_increases_with_ideal_actuation():

@@ -360,18 +360,21 @@ def test_cli_prints_the_disconnection_warning_on_one_line(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("warning: faults: after link 1-2 drops")
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert s["robustness"]["warnings"] and "saturation" in s["robustness"]
+    assert s["warnings"][0].startswith("faults: after link 1-2 drops")
+    assert "saturation" in s["robustness"]
 
 
 # ------------------------------------------------------------------------ numerical trouble
 
 def test_nonfinite_state_stops_the_run_with_time_signal_and_value():
     """Stiff springs at a 10 ms step with no speed bound: the state overflows to NaN; the run
-    stops at the first non-finite step and keeps the finite trajectory before it."""
+    stops at the first non-finite step and keeps the finite trajectory before it. The step
+    was warned about (16,000 rad/s spring modes)."""
     sc = cl.variant(cl.load_scenario("thesis/3.2.2"), {
         "attitude.loop": "ideal", "contact.stiffness": 1e8, "simulation.dt": 0.01,
         "simulation.max_speed": float("inf"), "simulation.t_final": 5.0})
-    r = cl.simulate(sc)
+    with pytest.warns(ScenarioWarning, match="simulation.dt: rk8 at 0.01 s multiplies a mode"):
+        r = cl.simulate(sc)
     st = r.meta["status"]
     assert not r.ok and st["code"] == cl.system.NONFINITE and st["signal"] == "state"
     assert 0.0 < st["time"] < 1.0 and not np.isfinite(st["value"])

@@ -91,8 +91,7 @@ def robustness_metrics(traj, window: float = 1.0, hold_band: float = 0.2,
     ``window`` seconds (m/s), and its norm; ``saturation``: output samples and time with an
     actuator limit active, per agent; ``holds_payload``: the run completed and the payload's
     velocity error stayed within ``hold_band`` and its vertical velocity error within
-    ``sink_band`` (m/s) over the last ``window`` seconds (it neither drifts away nor sinks);
-    ``warnings`` of the scenario (e.g. a consensus graph disconnected by a link drop).
+    ``sink_band`` (m/s) over the last ``window`` seconds (it neither drifts away nor sinks).
     """
     t = traj.t
     last = t >= t[-1] - window
@@ -110,5 +109,4 @@ def robustness_metrics(traj, window: float = 1.0, hold_band: float = 0.2,
                            "tilt_samples": (sat >= 2).sum(axis=0).tolist()},
             "payload_velocity_error_final": float(ev_c[last].max()),
             "holds_payload": bool(ran and ev_c[last].max() <= hold_band
-                                  and np.abs(e_c[last, 2]).max() <= sink_band),
-            "warnings": traj.meta.get("warnings", [])}
+                                  and np.abs(e_c[last, 2]).max() <= sink_band)}

@@ -65,7 +65,7 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
         from .trajectory import Trajectory
 
         Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
-    for w in summary.get("robustness", {}).get("warnings", []):
+    for w in summary["warnings"]:
         err.print(f"warning: {w}", markup=False, highlight=False, soft_wrap=True)
     claims = summary["claims"]
     npass = sum(c["status"] != "fail" for c in claims)

@@ -58,6 +58,67 @@ TABLEAUX = {
 }
 
 
+def amplification(tableau, z):
+    """Stability function of an explicit Runge-Kutta method, R(z) = 1 + z b^T (I - z A)^-1 1:
+    one step of dt multiplies a mode exp(lambda t) by R(lambda dt)."""
+    A, B, _ = tableau
+    z = np.asarray(z, dtype=complex)
+    g = []   # the stages of y' = lambda y from y = 1, in units of 1
+    for i in range(B.size):
+        g.append(1 + z * sum((A[i, j] * g[j] for j in range(i)), np.zeros_like(z)))
+    return 1 + z * sum(B[i] * g[i] for i in range(B.size))
+
+
+def unstable_step(p, y, t, dt, tableau):
+    """The worst mode of the linearization at (t, y) that a step ``dt`` of ``tableau``
+    amplifies beyond both 1 and its exact growth exp(lambda dt), as (lambda, |R(lambda dt)|,
+    the largest step that keeps every mode within those bounds); None if there is none.
+
+    The Jacobian is from central differences of the right-hand side; a mode that decays in
+    the model but grows under the step makes the run diverge, however it starts."""
+    m = y.size
+    J = np.empty((m, m))
+    for j in range(m):
+        e = 1e-6 * max(1.0, abs(y[j]))
+        up, down = y.copy(), y.copy()
+        up[j] += e
+        down[j] -= e
+        J[:, j] = (_derivative(t, up, p) - _derivative(t, down, p)) / (2 * e)
+    if not np.all(np.isfinite(J)):
+        return None   # no linearization to judge (the run reports what goes wrong)
+    lam = np.linalg.eigvals(J)
+
+    def excess(h):   # growth per step beyond max(1, exact), per mode
+        with np.errstate(over="ignore", invalid="ignore"):   # |R| = inf counts as growth
+            return (np.abs(amplification(tableau, lam * h))
+                    / np.maximum(1.0, np.exp(np.minimum(lam.real * h, 700.0))))
+
+    worst = excess(dt)
+    k = int(np.argmax(worst))
+    if not worst[k] > 1 + 1e-6:
+        return None
+    lo, hi = 0.0, dt
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if excess(mid).max() <= 1 + 1e-6 else (lo, mid)
+    return lam[k], float(np.abs(amplification(tableau, lam[k] * dt))), lo
+
+
+_EULER = _tableau([[0.0]], [1.0])
+
+
+def _derivative(t, y, p):
+    """dy/dt at (t, y) from the first stage of a zero step of the fixed-step kernel, which
+    every run has compiled: :func:`rhs` is faster per call, but a compiled entry point of its
+    own costs a run half a minute of compiling."""
+    m = y.size
+    K = np.empty((1, m))
+    A, B, C = _EULER
+    _steps(y.copy(), t, 0.0, 1, p, A, B, C, np.empty((2, m)), np.empty(2), np.zeros(4),
+           np.full(signal_size(p), np.nan), K, np.empty(m), np.empty(m))
+    return K[0]
+
+
 @njit(cache=True, error_model="numpy")
 def fixed_step(y0, t0, dt, n_out, stride, p, tableau):
     """Explicit Runge-Kutta with step ``dt`` and Butcher ``tableau`` = (A, B, C) (one of

@@ -76,14 +76,15 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     wall = time.perf_counter() - t_start
     S = integrate.signals(T, Y, T.size, system.signal_size(p), p)
     report = status_report(status, p.n)
-    for w in warnings_of(sc):
+    found = warnings_of(sc) + step_warnings(sc, p, y0)
+    for w in found:
         warnings.warn(w, ScenarioWarning, stacklevel=2)
     traj = Trajectory(
         t=T, states=Y, signals=split_signals(S, p.n),
         meta={"scenario": sc.model_dump(mode="json"),
               "status": report,
               "seed": sim.seed,
-              "warnings": warnings_of(sc),
+              "warnings": found,
               "timing": {"wall_s": wall, "compile_s": compile_s, "steps": int(steps),
                          "simulated_s": float(T[-1]), "realtime_factor": float(T[-1]) / wall
                          if wall > 0 else None},
@@ -94,6 +95,23 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     if strict and not report["ok"]:
         raise SimulationFailed(traj)
     return traj
+
+
+def step_warnings(sc: Scenario, p, y0) -> list[str]:
+    """A warning if the fixed step makes a decaying mode of the initial state grow (see
+    :func:`integrate.unstable_step`). Not with Levant's differentiator: its sqrt|e| law has no
+    linearization at e = 0, where it starts."""
+    sim = sc.simulation
+    if sim.method not in integrate.TABLEAUX or (sc.sensing and sc.sensing.differentiator):
+        return []
+    found = integrate.unstable_step(p, y0, 0.0, sim.dt, integrate.TABLEAUX[sim.method])
+    if found is None:
+        return []
+    lam, amp, dt_max = found
+    return [f"simulation.dt: {sim.method} at {sim.dt:g} s multiplies a mode of the initial state "
+            f"that decays (lambda = {lam.real:.3g} {lam.imag:+.3g}j 1/s) by {amp:.3g} per step, "
+            f"so the run diverges; dt <= {dt_max:.2g} s keeps every mode of the initial state "
+            f"stable"]
 
 
 def _warm(p, y0, method):

@@ -50,6 +50,7 @@ class Trajectory:
         return {**extra,
             "scenario": self.meta.get("scenario", {}).get("name", "unnamed"),
             "status": self.meta.get("status", {}),
+            "warnings": self.meta.get("warnings", []),
             "final": final,
             "claims": check_claims(self),
             "timing": self.meta.get("timing", {}),
