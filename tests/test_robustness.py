@@ -394,6 +394,7 @@ def test_cli_exits_1_on_a_non_positive_vertical_force_and_keeps_the_trajectory(t
     dt = cl.load_scenario("thesis/3.2.2").simulation.dt
     assert stop and 0.746 - dt < float(stop.group(1)) <= 0.746, r.stderr
     assert "F_cmd = -" in r.stderr and "Traceback" not in r.stderr
+    assert "warning" not in r.stderr   # the law fails, not the step: no step warning
     traj = cl.Trajectory.load(tmp_path / "o" / "trajectory.npz")
     assert traj.t[-1] == pytest.approx(float(stop.group(1))) and not traj.ok
     assert np.all(np.isfinite(traj.states))

@@ -76,7 +76,7 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     wall = time.perf_counter() - t_start
     S = integrate.signals(T, Y, T.size, system.signal_size(p), p)
     report = status_report(status, p.n)
-    found = warnings_of(sc) + step_warnings(sc, p, y0)
+    found = warnings_of(sc) + ([] if report["ok"] else step_warnings(sc, p, y0))
     for w in found:
         warnings.warn(w, ScenarioWarning, stacklevel=2)
     traj = Trajectory(
@@ -98,8 +98,9 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
 
 
 def step_warnings(sc: Scenario, p, y0) -> list[str]:
-    """A warning if the fixed step makes a decaying mode of the initial state grow (see
-    :func:`integrate.unstable_step`). Not with Levant's differentiator: its sqrt|e| law has no
+    """Why a fixed-step run failed, if its step makes a decaying mode of the initial state
+    grow (:func:`integrate.unstable_step`; run for failed runs only, it costs 2m evaluations
+    and an eigenvalue problem). Not with Levant's differentiator: its sqrt|e| law has no
     linearization at e = 0, where it starts."""
     sim = sc.simulation
     if sim.method not in integrate.TABLEAUX or (sc.sensing and sc.sensing.differentiator):
