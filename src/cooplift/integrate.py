@@ -63,7 +63,7 @@ def amplification(tableau, z):
     one step of dt multiplies a mode exp(lambda t) by R(lambda dt)."""
     A, B, _ = tableau
     z = np.asarray(z, dtype=complex)
-    g = []   # the stages of y' = lambda y from y = 1, in units of 1
+    g = []   # stage values of one step of y' = lambda y from y = 1 (z = lambda dt)
     for i in range(B.size):
         g.append(1 + z * sum((A[i, j] * g[j] for j in range(i)), np.zeros_like(z)))
     return 1 + z * sum(B[i] * g[i] for i in range(B.size))
