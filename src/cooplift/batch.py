@@ -1,11 +1,11 @@
 """Batched simulation: many variants of a scenario in one compiled call, in parallel over the
 batch (``numba.prange``), each reduced to a few metrics on the fly (DESIGN.md section 4).
 
-Each variant is integrated by the same compiled :func:`integrate.fixed_step`, in the same chunks as
-:func:`simulate.simulate`, so its states are bitwise those of a single run. Its signals are
-computed at the output times by :func:`integrate.signals` one row at a time and reduced to
-metrics (final value, maximum, settling time) without storing the trajectory; coarse state
-trajectories are kept on request.
+Each variant is integrated by the same compiled :func:`integrate.fixed_step`, in the same
+chunks as :func:`simulate.simulate`, so its states are bitwise those of a single run. Its
+signals are computed at the output times by :func:`integrate.signals` one row at a time and
+reduced to metrics (final value, maximum, settling time) without storing the trajectory; coarse
+state trajectories are kept on request.
 
 Variants of a batch may differ in anything, the number of agents and the attitude loop
 included: the parameter records are grouped by their numba type and each group is one
@@ -121,10 +121,9 @@ def quantity(q, s, p):
 def run_one(p, y0, edges, dt, output_dt, stride, tableau, table, metrics, final, every,
             coarse_t, coarse):
     """One variant: the fixed-step method ``tableau`` in the chunks ``edges`` of
-    :func:`simulate.simulate`, metrics of
-    ``table`` (rows [quantity, reduction, band]) into ``metrics``, last valid state into
-    ``final``, every ``every``-th output time and state into ``coarse_t``, ``coarse``.
-    Returns the status."""
+    :func:`simulate.simulate`, metrics of ``table`` (rows [quantity, reduction, band]) into
+    ``metrics``, last valid state into ``final``, every ``every``-th output time and state
+    into ``coarse_t``, ``coarse``. Returns the status."""
     n_out = edges[-1] + 1
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
@@ -234,9 +233,8 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
                            np.array([scenarios[b].simulation.dt for b in idx]),
                            np.array([scenarios[b].simulation.output_dt for b in idx]),
                            np.array([grids[b][1] for b in idx]),
-                           List(TABLEAUX[scenarios[b].simulation.method] for b in idx), table, m,
-                           st,
-                           List(out.final[b] for b in idx), every,
+                           List(TABLEAUX[scenarios[b].simulation.method] for b in idx),
+                           table, m, st, List(out.final[b] for b in idx), every,
                            List(out.t[b] if every > 0 else np.empty(0) for b in idx),
                            List(out.states[b] if every > 0 else np.empty((0, built[b][1].size))
                                 for b in idx))

@@ -88,6 +88,8 @@ def unstable_step(p, y, t, dt, tableau):
         return None   # no linearization to judge (the run reports what goes wrong)
     lam = np.linalg.eigvals(J)
 
+    tol = 1e-6       # relative growth per step below finite-difference noise
+
     def excess(h):   # growth per step beyond max(1, exact), per mode
         with np.errstate(over="ignore", invalid="ignore"):   # |R| = inf counts as growth
             return (np.abs(amplification(tableau, lam * h))
@@ -95,12 +97,12 @@ def unstable_step(p, y, t, dt, tableau):
 
     worst = excess(dt)
     k = int(np.argmax(worst))
-    if not worst[k] > 1 + 1e-6:
+    if not worst[k] > 1 + tol:
         return None
     lo, hi = 0.0, dt
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if excess(mid).max() <= 1 + 1e-6 else (lo, mid)
+        lo, hi = (mid, hi) if excess(mid).max() <= 1 + tol else (lo, mid)
     return lam[k], float(np.abs(amplification(tableau, lam[k] * dt))), lo
 
 
