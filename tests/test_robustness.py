@@ -369,7 +369,8 @@ def test_cli_prints_the_disconnection_warning_on_one_line(tmp_path):
     f.write_text(src.replace("t_final = 30.0", "t_final = 3.0"))
     r = cooplift("run", f, "--out", tmp_path / "o")
     assert r.returncode == 0, r.stderr
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    # a cold cache adds the compile notice on its own line
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "first run only" not in ln]
     assert len(lines) == 1 and lines[0].startswith("warning: faults: after link 1-2 drops")
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert s["warnings"][0].startswith("faults: after link 1-2 drops")

@@ -15,14 +15,15 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from .schema import Scenario, ScenarioError
+from .schema import EXCLUDES, Scenario, ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-def _format(err: ValidationError, source: str) -> str:
+def format_error(err: ValidationError, source: str, what: str = "scenario") -> str:
+    """pydantic's first error as one line, ``source: field.path: rule``."""
     e = err.errors()[0]
     # a key that is not a plain name (an unknown key can be any string) is quoted, so the
     # message stays on one line
@@ -31,7 +32,11 @@ def _format(err: ValidationError, source: str) -> str:
     msg = " ".join(e["msg"].removeprefix("Value error, ").split())
     if e["type"] == "extra_forbidden":
         msg = "unknown key"
-    return f"{source}: {loc or 'scenario'}: {msg}"
+    if e["type"] == "finite_number":
+        msg = f"must be a finite number, got {e['input']}"
+    if re.match(r"[\w.-]+: ", msg):   # a cross-field rule names its field: join the paths
+        return f"{source}: {loc + '.' if loc else ''}{msg}"
+    return f"{source}: {loc or what}: {msg}"
 
 
 def from_dict(data: dict, source: str = "scenario") -> Scenario:
@@ -39,7 +44,7 @@ def from_dict(data: dict, source: str = "scenario") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as err:
-        raise ScenarioError(_format(err, source)) from None
+        raise ScenarioError(format_error(err, source)) from None
     except ScenarioError:
         raise
     except ValueError as err:  # raised by cross-field checks outside pydantic's wrapping
@@ -72,7 +77,9 @@ def read_document(name_or_path: str | Path, _chain: tuple = ()) -> tuple[dict, s
     """The raw TOML document of a scenario and the name to report errors under.
 
     ``extends = "thesis/5.5.3-a"`` starts from another scenario: its tables are merged key by
-    key, any other value (lists such as ``agents`` or ``claims`` included) replaced.
+    key, any other value (lists such as ``agents`` or ``claims`` included) replaced, and where
+    a table holds alternatives (a graph's edges, adjacency or Laplacian) the child's choice
+    replaces the parent's (schema.EXCLUDES).
     """
     path = _resolve(name_or_path)
     try:
@@ -92,10 +99,18 @@ def read_document(name_or_path: str | Path, _chain: tuple = ()) -> tuple[dict, s
     return data, str(name_or_path)
 
 
-def _merge(base: dict, top: dict) -> dict:
+def _merge(base: dict, top: dict, path: str = "") -> dict:
+    """``top`` over ``base``: tables merged key by key, other values replaced; a key of
+    ``top`` that excludes others (schema.EXCLUDES) drops theirs from ``base``."""
     out = copy.deepcopy(base)
+    for k in top:
+        for gone in EXCLUDES.get(path, {}).get(k, ()):
+            if gone not in top:
+                out.pop(gone, None)
     for k, v in top.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        sub = f"{path}.{k}" if path else k
+        out[k] = (_merge(out[k], v, sub) if isinstance(v, dict) and isinstance(out.get(k), dict)
+                  else v)
     return out
 
 
@@ -137,6 +152,9 @@ def apply_overrides(data: dict, overrides: dict) -> dict:
             for t in targets:
                 if index is None:
                     if last:
+                        table = ".".join(_STEP.match(x).group(1) for x in steps[:-1])
+                        for gone in EXCLUDES.get(table, {}).get(key, ()):
+                            t.pop(gone, None)   # the choice replaces its alternatives
                         t[key] = copy.deepcopy(value)
                     else:
                         sub = t.get(key, {})

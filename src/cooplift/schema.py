@@ -13,13 +13,24 @@ import math
 from typing import Annotated, Literal, Optional, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, field_validator,
+                      model_validator)
 
 from . import timelaws
 from .models import manipulator_params as am_model
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Pos = Annotated[float, Field(gt=0)]
+
+
+def _not_nan(v):
+    if isinstance(v, float) and math.isnan(v):
+        raise ValueError("must be a number (inf: none), got nan")
+    return v
+
+
+#: A number where inf means "none" (no end, no bound); NaN is refused like everywhere else.
+OrInf = Annotated[float, Field(allow_inf_nan=True), BeforeValidator(_not_nan)]
 
 
 class ScenarioError(ValueError):
@@ -75,8 +86,23 @@ def _length(v) -> float:
     return math.hypot(*v)
 
 
+#: Keys of a table that exclude others: a child scenario (``extends``) that gives the key
+#: replaces the parent's values of the keys it excludes (loading.py), so that choosing an
+#: edge list in a child drops the parent's Laplacian instead of conflicting with it.
+EXCLUDES = {
+    "control.estimation.graph": {"edges": ("adjacency", "laplacian"),
+                                 "adjacency": ("edges", "directed", "laplacian"),
+                                 "laplacian": ("edges", "directed", "adjacency")},
+    "control.payload_attitude": {"q_v_d": ("axis", "angle"), "axis": ("q_v_d",),
+                                 "angle": ("q_v_d",)},
+    "contact": {"law": ("exponent",)},   # an exponent belongs to its law
+}
+
+
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    # every number is finite unless its field says otherwise (Term.stop = inf: no end)
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
+                              allow_inf_nan=False)
 
 
 class Term(_Model):
@@ -88,7 +114,7 @@ class Term(_Model):
     omega: float = 0.0      # angular frequency of sin/cos (rad/s)
     phase: float = 0.0      # phase of sin/cos (rad)
     start: float = 0.0
-    stop: float = float("inf")
+    stop: OrInf = float("inf")      # inf: the term never ends
 
     @model_validator(mode="after")
     def _window(self):
@@ -126,7 +152,8 @@ class Simulation(_Model):
     rtol: Pos = 1e-8
     atol: Pos = 1e-10
     gravity: Pos = 9.81
-    max_speed: Pos = 100.0          # stop the run if any agent is faster (m/s)
+    max_speed: Annotated[OrInf, Field(gt=0)] = 100.0   # stop a run when an agent is faster
+                                                        # (m/s; inf: no bound)
     seed: Annotated[int, Field(ge=0)] = 0   # seed of every random draw of the run
 
     @model_validator(mode="after")
@@ -294,6 +321,9 @@ class Control(_Model):
     estimation: Estimation = Estimation()
     # sample rate of the controllers (Hz), the input held between samples; none: continuous
     rate: Optional[Pos] = None
+    # run setpoints that contradict what the law assumes (Scenario.setpoint_findings), with
+    # a warning, instead of refusing them: for studies of what happens when it fails
+    allow_unbalanced_setpoints: bool = False
 
     _refs = field_validator("velocity", "setpoint_shape", mode="before")(lambda v: _terms(v))
 
@@ -650,20 +680,23 @@ class Scenario(_Model):
             self._check_rigid()
         elif self.control.law == "attitude":
             raise ValueError("control.law: 'attitude' (5.19) needs payload.kind = 'rigid'")
-        # (3.3)/(4.4): the squeeze setpoints cancel in x and y at all times.
-        grid = np.linspace(0.0, self.simulation.t_final, 257)
-        total = sum(timelaws.values([t.row() for t in a.squeeze], grid) for a in self.agents)
-        worst = np.abs(total).max(axis=0)
-        if not rigid and worst[:2].max() > 1e-9:
-            raise ValueError(
-                "agents.squeeze: x and y components must sum to zero over the agents at all "
-                f"times (3.3), largest sum {worst[:2].max():.3g} N")
-        if not rigid and worst[2] > 1e-9:
-            raise ValueError("agents.squeeze: z components must sum to zero over the agents "
-                             "(the lift share comes from the force law, (3.2))")
+        shape = self.control.setpoint_shape
+        if any(t.value[1] or t.value[2] for t in shape):
+            raise ValueError("control.setpoint_shape: the shape s(t) of f_i^d is the first "
+                             "component; the others are unused and must be 0")
+        if rigid and "setpoint_shape" in self.control.model_fields_set:
+            raise ValueError("control.setpoint_shape: law = 'attitude' sets f^d by (5.21); "
+                             "the shape applies to the point-mass laws only")
+        findings = self.setpoint_findings()
+        if findings and not self.control.allow_unbalanced_setpoints:
+            raise ValueError(f"{findings[0]} (control.allow_unbalanced_setpoints = true runs "
+                             "it anyway, to study what happens)")
         if self.control.estimation.graph is not None:
             from .graph import laplacian  # noqa: PLC0415 (graph imports this module's types)
-            laplacian(self.control.estimation.graph, n)
+            try:
+                laplacian(self.control.estimation.graph, n)
+            except ValueError as e:
+                raise ValueError(f"control.estimation.{e}") from None
         for i, a in enumerate(self.agents):
             if self.manipulator is not None and a.q0 is None:
                 raise ValueError(f"agents.{i}.q0: required for aerial manipulators "
@@ -676,6 +709,52 @@ class Scenario(_Model):
             if isinstance(c.agent, int) and c.agent > n:
                 raise ValueError(f"claims: agent {c.agent} of claim '{c.name}' is not in 1..{n}")
         return self
+
+    def setpoint_findings(self) -> list[str]:
+        """The force setpoints' contradictions of what the law assumes, one line each: the
+        point-mass laws' f_i^d = s(t) M_c g / N e3 + squeeze (3.2)-(3.3), (4.3) with squeezes
+        that cancel and no z squeeze, carried weight s -> 1 (known mass) or s -> s_inf > 0
+        (estimated mass); a rigid payload's squeezes with no net force or moment (5.21).
+        Without a contact law nothing is carried and nothing is checked."""
+        if self.contact.law == "none":
+            return []
+        grid = np.linspace(0.0, self.simulation.t_final, 257)
+        s = np.stack([timelaws.values([t.row() for t in a.squeeze], grid) for a in self.agents],
+                     axis=1)                                                   # (K, N, 3)
+        out = []
+        if self.payload.kind == "rigid":   # payload frame; with no net force the moment
+            r = np.array([a.attachment for a in self.agents])   # is the same about any point
+            F = np.abs(s.sum(axis=1)).max()
+            tau = np.abs(np.cross(r, s).sum(axis=1)).max()
+            if max(F, tau) > 1e-9 * max(1.0, np.abs(s).max()):
+                out.append(f"agents.squeeze: squeeze forces on a rigid payload must be internal "
+                           f"(no net force or moment, Lambda s = 0 (5.21)); found a net force "
+                           f"up to {F:.3g} N and moment up to {tau:.3g} N m, which the law "
+                           "would project away")
+            return out
+        total = np.abs(s.sum(axis=1)).max(axis=0)
+        if total[:2].max() > 1e-9:
+            out.append("agents.squeeze: x and y components must sum to zero over the agents "
+                       f"at all times (3.3), largest sum {total[:2].max():.3g} N")
+        z = np.abs(s[:, :, 2]).max()
+        if z > 0:
+            out.append("agents.squeeze: the z components must be 0: the force law gives each "
+                       f"agent the lift share f_z^d = s(t) M_c g / N (3.2); found {z:.3g} N")
+        s_inf = timelaws.final_value([t.row() for t in self.control.setpoint_shape])[0]
+        known = self.control.law == "known"
+        if known and not abs(s_inf - 1.0) <= 1e-9:
+            out.append("control.setpoint_shape: the known-mass law needs sum_i f_z^d = M_c g "
+                       f"(3.2), a shape s(t) that settles at 1; it settles at {s_inf:.6g}"
+                       if not np.isnan(s_inf) else "control.setpoint_shape: the known-mass "
+                       "law needs sum_i f_z^d = M_c g (3.2), a shape s(t) that settles at 1; "
+                       "it oscillates or grows without end")
+        if not known and not s_inf > 0:
+            out.append("control.setpoint_shape: with an estimated mass f_z^d = s(t) M_hat_i g "
+                       f"(4.3) carries the payload only if s(t) settles at a positive value; "
+                       f"it settles at {s_inf:.6g}" if not np.isnan(s_inf) else
+                       "control.setpoint_shape: with an estimated mass f_z^d = s(t) M_hat_i g "
+                       "(4.3) needs a shape that settles; it oscillates or grows without end")
+        return out
 
     def _check_rigid(self):
         """Rigid payload (Ch. 5): law, loop, attachments (rank of Lambda (5.20)), squeeze."""
@@ -717,12 +796,14 @@ class Scenario(_Model):
 
 
 def warnings_of(sc: Scenario) -> list[str]:
-    """Warnings about a valid scenario: a link drop that disconnects the consensus graph."""
+    """Warnings about a valid scenario: setpoints let through by allow_unbalanced_setpoints,
+    a link drop that disconnects the consensus graph."""
     from .graph import is_connected, laplacian, link_dropped  # noqa: PLC0415
 
+    out = sc.setpoint_findings() if sc.control.allow_unbalanced_setpoints else []
     if sc.control.law != "consensus":
-        return []
-    L, out = laplacian(sc.control.estimation.graph, sc.n), []
+        return out
+    L = laplacian(sc.control.estimation.graph, sc.n)
     for f in sorted((f for f in sc.faults if f.kind == "link_drop"), key=lambda f: f.time):
         L = link_dropped(L, *f.link)
         if not is_connected(L):

@@ -29,7 +29,7 @@ from . import __version__
 from .atomic import atomic_path
 from .batch import QUANTITIES, REDUCTIONS, Metric, simulate_batch
 from .integrate import TABLEAUX
-from .loading import apply_overrides, from_dict, read_document, tomllib
+from .loading import apply_overrides, format_error, from_dict, read_document, tomllib
 from .schema import ScenarioError
 
 #: Columns every run has besides its parameters and metrics.
@@ -43,7 +43,7 @@ class SweepError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Range(_Model):
@@ -65,6 +65,15 @@ class Range(_Model):
         return f(self.start, self.stop, self.num).tolist()
 
 
+def _finite(v) -> bool:
+    """Whether every number in a grid value (a number, or lists and tables of them) is finite."""
+    if isinstance(v, float):
+        return np.isfinite(v)
+    if isinstance(v, dict):
+        v = list(v.values())
+    return all(map(_finite, v)) if isinstance(v, list) else True
+
+
 class Parameter(_Model):
     """One swept quantity: a grid (``grid``) or a random draw (``distribution``), set at one
     or several scenario paths (e.g. both horizontal gains)."""
@@ -84,6 +93,9 @@ class Parameter(_Model):
             raise ValueError("give exactly one of grid or distribution")
         if isinstance(self.grid, list) and not self.grid:
             raise ValueError("grid must not be empty")
+        for j, v in enumerate(self.values or ()):
+            if not _finite(v):
+                raise ValueError(f"grid.{j}: must hold finite numbers, got {v}")
         d = self.distribution
         need = {"uniform": ("low", "high"), "log-uniform": ("low", "high"),
                 "normal": ("mean", "std"), None: ()}[d]
@@ -196,13 +208,6 @@ class Sweep(_Model):
         return int(np.prod(self.grid_shape, dtype=int)) * self.samples
 
 
-def _format(err: ValidationError, source: str) -> str:
-    e = err.errors()[0]
-    loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith("function-"))
-    msg = e["msg"].removeprefix("Value error, ")
-    return f"{source}: {loc or 'sweep'}: {'unknown key' if e['type'] == 'extra_forbidden' else msg}"
-
-
 class Plan:
     """A validated spec with its base scenario document: the runs of the sweep, by index."""
 
@@ -283,7 +288,7 @@ def load_spec(path: str | Path, batch_size: Optional[int] = None) -> Plan:
     try:
         spec = Sweep.model_validate(data)
     except ValidationError as e:
-        raise SweepError(_format(e, str(path))) from None
+        raise SweepError(format_error(e, str(path), 'sweep')) from None
     base = spec.base
     if base.endswith(".toml") and not Path(base).is_absolute():
         base = str(path.parent / base)

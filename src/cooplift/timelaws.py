@@ -74,3 +74,16 @@ def values(rows, times) -> np.ndarray:
             s = np.broadcast_to(law(int(r[0]), times, r[1], r[3], r[4])[0], times.shape)
         out += np.where(active, s, 0.0)[:, None] * np.asarray(r[5:8])
     return out
+
+
+def final_value(rows) -> np.ndarray:
+    """The limit of the reference of ``rows`` as t -> inf, (3,): the terms that never end
+    (``t_until = inf``) give their value (const, ramp) or zero (decay); a component whose
+    never-ending terms oscillate or grow (sin, cos, linear) has no limit: NaN."""
+    out = np.zeros(3)
+    for r in rows:
+        if r[2] != np.inf or int(r[0]) == DECAY:
+            continue
+        v = np.asarray(r[5:8], dtype=float)
+        out += v if int(r[0]) in (CONST, RAMP) else np.where(v != 0, np.nan, 0.0)
+    return out
