@@ -210,3 +210,47 @@ def test_extends_and_overrides_replace_alternatives(tmp_path, base, table, choic
                cl.variant(parent, {f"{table}.{k}": v for k, v in choice.items()})):
         assert {k: getattr(part(sc), k) for k in choice} == choice
         assert {k: getattr(part(sc), k) for k in dropped} == dropped
+
+
+@pytest.mark.parametrize("claim,message", [
+    ({"signal": "sin"}, "claims.0.signal: no signal 'sin'"),
+    ({"signal": "R"}, "claims.0.signal: 'R' is a matrix per agent"),
+    ({"signal": "v_c", "agent": 1}, "claims.0.agent: 'v_c' is a team signal"),
+    ({"signal": "v", "component": 3}, "claims.0.component: 'v' has 3 component(s), got 3"),
+], ids=["unknown signal", "matrix", "team signal per agent", "component"])
+def test_claims_name_a_signal_and_a_number_of_it(claim, message):
+    doc = read_document("thesis/3.2.2")[0]
+    doc["claims"] = [{"name": "c", "tolerance": 1.0, **claim}]
+    assert message in refusal(doc)
+
+
+def test_a_signal_that_overflows_from_a_finite_state_stops_the_run():
+    """A spring of 1e-300 N/m: the state stays finite, the Lyapunov value V (spring energy
+    f^2 / 2k) overflows. The run is reported failed at the first such row, naming the
+    signal, and keeps the rows before it (found by benchmarks/fuzz_scenarios.py)."""
+    sc = cl.variant(cl.load_scenario("robustness/limits"),
+                    {"contact.stiffness": 1e-300, "simulation.t_final": 1.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        tr = cl.simulate(sc)
+    st = tr.meta["status"]
+    assert not tr.ok and st["code"] == cl.status.NONFINITE and st["signal"] == "V", st
+    assert "the logged signal V became non-finite" in st["message"]
+    assert tr.t[-1] < st["time"] and np.all(np.isfinite(tr["V"]))
+
+
+def test_the_step_warning_of_a_huge_mode_names_a_step_and_raises_no_numpy_warning():
+    """A mass estimate of 1e300 kg: the initial state's modes are ~1e101 1/s; the bound on dt
+    is found on a log scale (a linear bisection from dt reported 0 s) and |R| = inf prints
+    no warning (found by benchmarks/fuzz_scenarios.py)."""
+    sc = cl.variant(cl.load_scenario("robustness/gust"),
+                    {"agents[0].mass_estimate": 1e300, "simulation.t_final": 0.1})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tr = cl.simulate(sc)
+    assert not tr.ok
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    step = [str(w.message) for w in caught if "simulation.dt" in str(w.message)]
+    assert step, [str(w.message) for w in caught]
+    bound = float(re.search(r"dt <= (\S+) s", step[0]).group(1))
+    assert 0.0 < bound < 1e-90

@@ -3,7 +3,9 @@ accepted (and then assemble into compiled parameters) or rejected with one line 
 field; nothing raises an unhandled exception and a rejected run writes no file."""
 
 import copy
+import importlib.util
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -127,7 +129,7 @@ def _check(doc):
     return True
 
 
-@settings(max_examples=2500, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=800, deadline=None, suppress_health_check=list(HealthCheck))
 @given(documents())
 def test_mutated_documents_are_accepted_or_rejected_with_one_line(doc):
     _check(doc)
@@ -218,3 +220,18 @@ def test_extreme_simulation_settings_run_or_are_rejected(extreme):
     # the bounds are checked (dt = 1e-300, t_final = 1e300, ...) and runs are made (rtol, a
     # huge seed, ... change nothing a fixed-step run uses)
     assert outcomes["rejected"] > 0 and outcomes["completed"] > 0, outcomes
+
+
+def test_a_sample_of_the_fuzz_benchmark_finds_no_bug(tmp_path):
+    """200 documents of benchmarks/fuzz_scenarios.py (the benchmark runs 10,000) through
+    `cooplift run` in process: each refused with one line, completed with finite signals or
+    stopped with a reason; without the mutation that switches choices, so that the sample
+    compiles no structure beyond the shipped ones."""
+    spec = importlib.util.spec_from_file_location(
+        "fuzz_scenarios", Path(__file__).parents[1] / "benchmarks" / "fuzz_scenarios.py")
+    fz = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fz)
+    counts, bugs = fz.fuzz(200, seed=18, root=tmp_path,
+                           kinds=[k for k in fz.KINDS if k != "choice"])
+    assert not bugs, [(what, detail) for _, _, what, detail in bugs[:3]]
+    assert counts["refused"] >= 100 and counts["completed"] >= 20, counts

@@ -301,11 +301,13 @@ def unstable_step(p, y, t, dt, tableau):
     k = int(np.argmax(worst))
     if not worst[k] > 1 + tol:
         return None
-    lo, hi = 0.0, dt
-    for _ in range(40):
+    lo, hi = np.log(dt) - 700.0, np.log(dt)   # bisect log(h): modes may be 1e100 1/s
+    for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if excess(mid).max() <= 1 + tol else (lo, mid)
-    return lam[k], float(np.abs(amplification(tableau, lam[k] * dt))), lo
+        lo, hi = (mid, hi) if excess(np.exp(mid)).max() <= 1 + tol else (lo, mid)
+    with np.errstate(over="ignore", invalid="ignore"):
+        amp = float(np.abs(amplification(tableau, lam[k] * dt)))
+    return lam[k], amp, float(np.exp(lo))
 
 
 # Dormand-Prince 5(4) tableau

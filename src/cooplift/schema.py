@@ -16,7 +16,7 @@ import numpy as np
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, field_validator,
                       model_validator)
 
-from . import timelaws
+from . import signals, timelaws
 from .models import manipulator_params as am_model
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -474,6 +474,23 @@ class Claim(_Model):
     tolerance: Annotated[float, Field(ge=0)]
     after: Annotated[float, Field(ge=0)] = 0.0
     erratum: Optional[str] = None     # a thesis claim this project shows not to hold: why
+
+    @model_validator(mode="after")
+    def _signal(self):
+        """The signal exists (signals.py) and the claim picks a number of it per row."""
+        if self.signal not in signals.NAMES:
+            raise ValueError(f"signal: no signal '{self.signal}' (see cooplift.signals)")
+        size, per_agent = signals.info(self.signal).size, self.signal in signals.AGENT_NAMES
+        if per_agent and size == 9:
+            raise ValueError(f"signal: '{self.signal}' is a matrix per agent; claim on a "
+                             "vector or scalar signal")
+        if self.agent is not None and not per_agent:
+            raise ValueError(f"agent: '{self.signal}' is a team signal, not one per agent")
+        width = 3 if size == 9 else size
+        if self.component is not None and not self.component < width:
+            raise ValueError(f"component: '{self.signal}' has {width} component(s), got "
+                             f"{self.component}")
+        return self
 
 
 NonNeg = Annotated[float, Field(ge=0)]

@@ -93,6 +93,7 @@ TEAM_SIGNALS = (
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
 _names = [s.name for s in AGENT_SIGNALS + TEAM_SIGNALS]
 assert len(set(_names)) == len(_names), "signal names must be unique: traj[name] reads them"
+NAMES = frozenset(_names)
 
 
 def offsets(items):
@@ -111,6 +112,14 @@ TEAM_OFFSET, NS_TEAM = offsets((s.name, s.size) for s in TEAM_SIGNALS)
 def width(n: int) -> int:
     """Length of one signal row of an n-agent team."""
     return n * NS_AGENT + NS_TEAM
+
+
+def column(col: int, n: int) -> tuple:
+    """(agent from 0, or None for the team, signal name) of column ``col`` of a signal row."""
+    agent, offset, table, items = col // NS_AGENT, col % NS_AGENT, AGENT_OFFSET, AGENT_SIGNALS
+    if col >= n * NS_AGENT:
+        agent, offset, table, items = None, col - n * NS_AGENT, TEAM_OFFSET, TEAM_SIGNALS
+    return agent, next(s.name for s in items if table[s.name] <= offset < table[s.name] + s.size)
 
 
 def info(name: str) -> Signal:

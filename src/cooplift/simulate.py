@@ -15,7 +15,7 @@ import numpy as np
 from . import __version__, integrate
 from .assembly import build, state_layout
 from .schema import Scenario, ScenarioWarning, warnings_of
-from .status import report as status_report
+from .status import report as status_report, signal_failure
 from .trajectory import Trajectory, split_signals
 
 N_CHUNKS = 10
@@ -52,6 +52,9 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     T, Y, S, status, steps = _integrate(p, y0, sim, control_hold(sc), progress)
     wall = time.perf_counter() - t_start
     report = status_report(status)
+    if report["ok"] and (failed := signal_failure(T, S, p.n)) is not None:
+        row, report = failed   # the trajectory before it is kept (at least its first row)
+        T, Y, S = T[:max(row, 1)], Y[:max(row, 1)], S[:max(row, 1)]
     found = warnings_of(sc) + ([] if report["ok"] else step_warnings(sc, p, y0))
     for w in found:
         warnings.warn(w, ScenarioWarning, stacklevel=2)

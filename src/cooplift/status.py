@@ -52,3 +52,26 @@ def report(status: np.ndarray) -> dict:
     return {"ok": False, "code": code, "time": t, "agent": agent, "signal": signal,
             "value": value,
             "message": f"run stopped at t = {t:.4f} s: {who}{what} ({signal} = {value:.6g})"}
+
+
+def signal_failure(T: np.ndarray, S: np.ndarray, n: int):
+    """The first logged row at which a signal that the run logs (finite in some row) is not
+    finite, as ``(row, report)`` like :func:`report`; None if there is none. The kernel
+    checks the state at every step; a signal computed from a finite state can still
+    overflow (a spring of 1e-300 N/m stores f^2 / 2k)."""
+    from . import signals  # noqa: PLC0415
+
+    bad = ~np.isfinite(S)
+    logged = ~bad.all(axis=0)
+    rows = np.flatnonzero((bad & logged).any(axis=1))
+    if rows.size == 0:
+        return None
+    row = int(rows[0])
+    col = int(np.flatnonzero(bad[row] & logged)[0])
+    agent, name = signals.column(col, n)
+    status = np.array([NONFINITE, -1 if agent is None else agent, S[row, col], T[row]])
+    rep = {**report(status), "signal": name}
+    who = f"agent {agent + 1}: " if agent is not None else ""
+    rep["message"] = (f"run stopped at t = {T[row]:.4f} s: {who}the logged signal {name} "
+                      f"became non-finite ({name} = {S[row, col]:.6g})")
+    return row, rep

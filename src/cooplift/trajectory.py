@@ -51,15 +51,18 @@ class Trajectory:
         final = {k: np.asarray(v[-1]).tolist() for k, v in self.signals.items()}
         sc = self.meta.get("scenario", {})
         extra = {}
-        if any(sc.get(k) for k in ("wind", "sensing", "limits", "faults")):
-            from .analysis import robustness_metrics  # noqa: PLC0415
-            extra["robustness"] = robustness_metrics(self)
+        # a failed run's last rows may be huge: their norms are inf, which is what they are
+        with np.errstate(over="ignore", invalid="ignore"):
+            if any(sc.get(k) for k in ("wind", "sensing", "limits", "faults")):
+                from .analysis import robustness_metrics  # noqa: PLC0415
+                extra["robustness"] = robustness_metrics(self)
+            claims = check_claims(self)
         return {**extra,
             "scenario": self.meta.get("scenario", {}).get("name", "unnamed"),
             "status": self.meta.get("status", {}),
             "warnings": self.meta.get("warnings", []),
             "final": final,
-            "claims": check_claims(self),
+            "claims": claims,
             "timing": self.meta.get("timing", {}),
         }
 

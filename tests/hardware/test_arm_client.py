@@ -7,6 +7,7 @@ These run without the emulator: on pyserial's loop://, on the reference device
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import pytest
@@ -16,6 +17,7 @@ from cooplift.hardware import (ArmClient, ArmCommandError, ArmConnectionError,
                                ArmProtocolError, ArmTimeout, ErrorCode, Event, Reply,
                                ReferenceArm)
 from cooplift.hardware import protocol as P
+from cooplift.hardware.client import ArmState
 
 
 class ScriptedPort:
@@ -207,10 +209,28 @@ def test_parse_line():
     assert err.error is ErrorCode.LONG and err.tag is None and not err.ok
     assert P.parse_line("! WDT") == Event("WDT", (), "! WDT")
     assert P.parse_line("OK Q 1 -2 3 4 5 6 7\r").values == (1, -2, 3, 4, 5, 6, 7)
-    for bad in ("OK", "OK J 1 x", "OK Y 1", "ERR 9 FOO", "ERR 2 LONG", "OK J 1 #70000",
-                b"\xffOK V 1 0", "hello", "OK J  1", "ok v 1 0"):
-        with pytest.raises(ArmProtocolError):
-            P.parse_line(bad)
+
+
+@pytest.mark.parametrize("bad,message", [
+    ("OK", "unparseable line from the device: 'OK'"),
+    ("OK J 1 x", "unparseable line"), ("OK J  1", "unparseable line"),
+    ("ok v 1 0", "unparseable line"), ("hello", "unparseable line"),
+    ("OK Y 1", "reply for unknown command 'Y'"),
+    ("ERR 9 FOO", "unknown error code in 'ERR 9 FOO'"),
+    ("ERR 2 LONG", "error code 2 named 'LONG', expected"),
+    ("OK J 1 #70000", "reply tag 70000 out of range"),
+    (b"\xffOK V 1 0", "non-ASCII bytes from the device"),
+    (f"OK Q 1 {P.ARG_MAX + 1} 3 4 5 6 7", f"reply value beyond +/-{P.ARG_MAX}"),
+])
+def test_bad_replies_are_refused_with_their_rule(bad, message):
+    with pytest.raises(ArmProtocolError, match=re.escape(message)):
+        P.parse_line(bad)
+
+
+def test_a_reply_of_the_wrong_shape_is_refused():
+    short = P.parse_line("OK Q 1 2 3")
+    with pytest.raises(ArmProtocolError, match=re.escape("not a state reply: 'OK Q 1 2 3'")):
+        ArmState.from_reply(short)
 
 
 def test_pipeline_notices_a_lost_reply():

@@ -109,7 +109,10 @@ def parse_line(raw: bytes | str) -> Reply | Event:
         status, cmd, vals, tag = m.groups()
         if cmd not in COMMANDS:
             raise ArmProtocolError(f"reply for unknown command {cmd!r}: {line!r}")
-        return Reply(status, cmd, tuple(int(v) for v in vals.split()), _tag(tag), None, line)
+        values = tuple(int(v) for v in vals.split())
+        if any(abs(v) > ARG_MAX for v in values):   # the device sends nothing it cannot take
+            raise ArmProtocolError(f"reply value beyond +/-{ARG_MAX}: {line!r}")
+        return Reply(status, cmd, values, _tag(tag), None, line)
     if m := _ERROR.match(line):
         code, name, tag = m.groups()
         try:
