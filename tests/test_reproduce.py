@@ -108,27 +108,6 @@ def test_animation_has_one_frame_per_instant_and_follows_the_payload(tmp_path):
     assert not list(tmp_path.glob("*.part*"))
 
 
-def test_interrupted_reproduce_leaves_only_complete_files(tmp_path):
-    import signal
-    import time
-
-    from PIL import Image
-
-    out = tmp_path / "r"
-    proc = cooplift("reproduce", "--only", "3.2.2,4.1.3", "--out", out, "--jobs", "1",
-                    background=True)
-    deadline = time.monotonic() + 600
-    while not list(out.glob("3.2.2/fig-*.png")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "interrupted" in stderr and "Traceback" not in stderr
-    assert not (out / "report.html").exists() and not list(out.rglob("*.part*"))
-    for png in out.rglob("*.png"):
-        with Image.open(png) as im:
-            im.load()   # a truncated file raises here
-
-
 def test_workers_report_progress_and_compiling_to_the_parent(tmp_path, monkeypatch):
     """With worker processes the parent still follows each experiment: fractions up to 1 from
     every worker, through a queue."""

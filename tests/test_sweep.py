@@ -220,6 +220,8 @@ def test_interrupted_sweep_resumes_to_the_same_table(local, tmp_path, sig):
     else:
         assert proc.returncode == -signal.SIGKILL
     assert 1 <= written < 18 and not (out / "runs.parquet").exists()
+    assert not list(out.rglob("*.part*")) or sig == signal.SIGKILL
+    (out / "batches" / ".batch-000017.part.parquet").write_bytes(b"PAR1")   # as a killed writer leaves
     again = cooplift("sweep", str(spec), "--out", str(out), background=True)
     assert again.wait(timeout=120) == 2 and "--resume" in again.communicate()[1]
     resumed = cooplift("sweep", str(spec), "--out", str(out), "--resume", background=True)
@@ -227,6 +229,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(local, tmp_path, sig):
     assert resumed.returncode == 0, stderr
     assert "36 runs (36 completed)" in stdout
     assert_same_rows(pq.read_table(out / "runs.parquet"), reference)
+    assert not list(out.rglob("*.part*"))
     assert sorted(p.name for p in (out / "plots").glob("hist-*.png")) == sorted(
         f"hist-{m.name}.png" for m in load_spec(spec).spec.metrics)
 

@@ -60,7 +60,8 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     """Run one scenario: writes trajectory.npz, summary.json and the scenario's figures.
 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
-    is still written), 2 for bad input (nothing is written)."""
+    is still written), 2 for bad input (nothing is written), 130 when interrupted (the files
+    written so far are complete; no partial file is left)."""
     from .reproduce import run_to_dir
     from .loading import load_scenario
     from .schema import ScenarioError, ScenarioWarning
@@ -70,17 +71,20 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     except ScenarioError as e:
         _fail(str(e))
     warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
-    with _progress() as bar:
-        info = f"{sc.simulation.t_final:g} s simulated"
-        task = bar.add_task(sc.name, total=1.0, info=info)
-        summary = run_to_dir(
-            sc, out_dir, ("png", "pdf") if pdf else ("png",),
-            progress=lambda f: bar.update(task, completed=f, info=info),
-            on_compile=lambda: _notice(bar, task))
-    if csv:
-        from .trajectory import Trajectory
+    try:
+        with _progress() as bar:
+            info = f"{sc.simulation.t_final:g} s simulated"
+            task = bar.add_task(sc.name, total=1.0, info=info)
+            summary = run_to_dir(
+                sc, out_dir, ("png", "pdf") if pdf else ("png",),
+                progress=lambda f: bar.update(task, completed=f, info=info),
+                on_compile=lambda: _notice(bar, task))
+        if csv:
+            from .trajectory import Trajectory
 
-        Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+            Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+    except KeyboardInterrupt:   # each file is renamed into place only when complete
+        _fail(f"interrupted; the files in {out_dir} are those written in full so far", 130)
     for w in summary["warnings"]:
         err.print(f"warning: {w}", markup=False, highlight=False, soft_wrap=True)
     claims = summary["claims"]
@@ -105,7 +109,8 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
     """Run every thesis experiment: figures, summaries, claims.json and report.html.
 
     Exit code 0 when every claim passes or is a documented erratum, 1 when any fails (the
-    report is still written), 2 for bad arguments."""
+    report is still written), 2 for bad arguments, 130 when interrupted (the files written
+    so far are complete; no partial file is left)."""
     from . import reproduce as rp
     from .atomic import remove_partial
 
@@ -174,7 +179,8 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
     plots under plots/.
 
     Exit code 0 when every run completed, 1 when some failed (their rows say why), 2 for bad
-    input, 130 when interrupted (finished batches are kept: continue with --resume)."""
+    input, 130 when interrupted (finished batches are kept: continue with --resume; no
+    partial file is left)."""
     from rich.progress import MofNCompleteColumn, TimeRemainingColumn
 
     from .plot.sweep import save_summary_plots
@@ -198,12 +204,12 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
 
         try:
             table = run_sweep(plan, out_dir, scheduler, resume, progress)
+            save_summary_plots(table, plan, out_dir / "plots")
         except SweepError as e:
             _fail(str(e))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:   # each file is renamed into place only when complete
             _fail(f"interrupted; the finished batches are in {out_dir / 'batches'}: continue "
                   f"with --resume", 130)
-    save_summary_plots(table, plan, out_dir / "plots")
     ok = table.column("ok").to_numpy(zero_copy_only=False)
     wall = time.perf_counter() - t0
     out.print(f"{plan.spec.name}: {table.num_rows} runs ({int(ok.sum())} completed) in "

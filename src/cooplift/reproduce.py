@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import signal
 import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from functools import partial
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .atomic import atomic_path
+from .atomic import atomic_path, remove_partial
 
 PREFIX = "thesis/"
 
@@ -106,22 +109,65 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
         return [done[n] for n in names]
     # spawn, not fork: the parent runs a progress thread and numba's threads
     ctx = multiprocessing.get_context("spawn")
-    with ctx.Manager() as manager, ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    manager = pool = listener = None
+    try:
+        # Ctrl-C stops this process only (the workers ignore SIGINT, and start with it
+        # blocked): it stops the workers itself, so that none goes on to the experiments
+        # still queued.
+        resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
+        with _sigint_held(children=True):
+            manager = ctx.Manager()
+            pool = ctx.Pool(jobs, initializer=signal.signal,
+                            initargs=(signal.SIGINT, signal.SIG_IGN))
         queue = manager.Queue()
         listener = threading.Thread(target=_drain, args=(queue, relay), daemon=True)
         listener.start()
-        futures = [pool.submit(_experiment, n, out_dir, formats, animate, queue.put)
-                   for n in structures_first(names)]
-        try:
-            for fut in as_completed(futures):
-                outcome = fut.result()
-                done[outcome.name] = outcome
-                if on_done:
-                    on_done(outcome)
-        finally:
-            queue.put(None)
-            listener.join()
+        work = partial(_experiment, out_dir=out_dir, formats=formats, animate=animate,
+                       report=queue.put)
+        for outcome in pool.imap_unordered(work, structures_first(names)):
+            done[outcome.name] = outcome
+            if on_done:
+                on_done(outcome)
+        pool.close()
+        pool.join()
+    except BaseException:   # Ctrl-C, or an experiment that raised
+        if pool is not None:
+            with _sigint_held():   # a second Ctrl-C does not cut the cleanup short
+                pool.terminate()          # SIGTERM: a worker may stop in the middle of a file,
+                remove_partial(out_dir)   # so the temporaries go once every worker has stopped
+        raise
+    finally:
+        with _sigint_held():
+            if listener is not None:
+                queue.put(None)
+                listener.join()
+            if manager is not None:
+                manager.shutdown()
     return [done[n] for n in names]
+
+
+@contextmanager
+def _sigint_held(children: bool = False):
+    """Hold Ctrl-C (SIGINT) over the block: one that arrives there is raised (by the handler
+    that was in place) at the end of the block, not in its middle. With ``children``, SIGINT
+    is blocked too, so that the processes started in the block inherit it blocked. A no-op
+    outside the main thread, where Python handles no signal."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came = []
+    old = signal.signal(signal.SIGINT, lambda *_: came.append(True))
+    blocked = children and hasattr(signal, "pthread_sigmask")
+    if blocked:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if blocked:   # a pending SIGINT is delivered now, to the recording handler
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, old)   # runs the pending handlers first
+        if came and callable(old):
+            old(signal.SIGINT, None)
 
 
 def structures_first(names: list[str]) -> list[str]:

@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from . import __version__
-from .atomic import atomic_path
+from .atomic import atomic_path, remove_partial
 from .batch import QUANTITIES, REDUCTIONS, Metric, simulate_batch
 from .integrate import TABLEAUX
 from .loading import apply_overrides, from_dict, read_document, tomllib
@@ -370,6 +370,7 @@ class Output:
                 raise SweepError(f"{self.root}: holds a different sweep (spec, base scenario, "
                                  f"batch size or version changed); choose another --out")
         self.batches.mkdir(parents=True, exist_ok=True)
+        remove_partial(self.root)   # what a killed sweep was writing
         with atomic_path(self.manifest) as tmp:
             tmp.write_text(json.dumps({"digest": digest, "n_runs": self.plan.n_runs,
                                        "n_batches": self.plan.n_batches, **self.plan.payload()},
