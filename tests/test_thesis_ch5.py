@@ -336,6 +336,47 @@ def test_bad_rigid_payload_input_is_rejected_naming_the_field(field, overrides, 
     assert field in msg and text in msg and "\n" not in msg, msg
 
 
+def test_rigid_payload_runs_start_at_the_desired_attitude_unless_told_otherwise():
+    """attitude.start_at_desired unset means: at the desired attitude for control.law =
+    "attitude" (Ch. 5), level otherwise. 5.5.3-a with it unset is 5.5.3-a, bit for bit, and
+    never turns the payload beyond its initial error; started level (explicitly false), the
+    PD loop's transient tips it over, |q_v^e| = 0.98 (159 degrees from the target) at 4.8 s,
+    and the two claims on q_v^e fail. The Ch. 3-4 and other built-in scenarios keep their start."""
+    from cooplift.assembly import starts_at_desired
+
+    from _support import claims_not_holding
+
+    doc, _ = read_document("thesis/5.5.3-a")
+    del doc["attitude"]["start_at_desired"]
+    unset = from_dict(doc)
+    assert unset.attitude.start_at_desired is None and starts_at_desired(unset)
+    level = cl.variant(unset, {"attitude.start_at_desired": False})
+    assert not starts_at_desired(level)
+
+    default, thesis = cl.simulate(unset), cl.simulate(cl.load_scenario("thesis/5.5.3-a"))
+    assert np.array_equal(default.states, thesis.states)
+    assert norms(default, "q_v_e").max() == pytest.approx(1 / np.sqrt(2), abs=1e-12)
+    assert not claims_not_holding(default.summary()["claims"])
+
+    at_30 = np.searchsorted(default.t, 30.0)
+    assert norms(default, "q_v_e")[at_30] == pytest.approx(4.4e-4, rel=0.02)
+    tipped = cl.simulate(level)
+    e = norms(tipped, "q_v_e")
+    k = e.argmax()
+    assert e[k] > 0.9 and e[k] == pytest.approx(0.983, abs=1e-3)
+    assert tipped.t[k] == pytest.approx(4.8, abs=0.05)
+    q = tipped["q_c"][k]   # turned 158 degrees, about an axis near -y: tipped over
+    assert np.degrees(2 * np.arccos(abs(q[0]))) == pytest.approx(158, abs=1)
+    assert -q[2] * np.sign(q[0]) / np.linalg.norm(q[1:]) > 0.99
+    assert e[at_30] == pytest.approx(0.025, rel=0.02) and e[-1] == pytest.approx(1.5e-5, rel=0.05)
+    failed = [c for c in tipped.summary()["claims"] if c["status"] == "fail"]
+    assert len(failed) == 2 and all("|q_v^e|" in c["name"] for c in failed), failed
+
+    for name in cl.builtin_names():
+        sc = cl.load_scenario(name)
+        assert starts_at_desired(sc) == (sc.control.law == "attitude"), name
+
+
 def test_point_payload_cannot_use_the_attitude_law():
     with pytest.raises(ScenarioError, match="needs payload.kind = 'rigid'"):
         cl.load_scenario("thesis/5.5.3-a", {"payload.kind": "point"})

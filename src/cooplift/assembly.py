@@ -213,9 +213,19 @@ def initial_state(sc: Scenario, p: Params, layout: Layout) -> np.ndarray:
         _preload(p, y0, layout)
     if layout.levant_at >= 0:
         _start_differentiator(p, y0, layout)
-    if sc.attitude.start_at_desired:
+    if starts_at_desired(sc):
         _start_at_desired_attitude(p, y0, layout)
     return y0
+
+
+def starts_at_desired(sc: Scenario) -> bool:
+    """Whether the quadcopters start at their desired attitude: ``attitude.start_at_desired``,
+    or, unset, for the rigid-payload law (Ch. 5) only. Started level, 5.5.3-a's PD transient
+    tips the payload over (|q_v^e| = 0.98 at 4.8 s) and two of its claims fail
+    (docs/payload-attitude.md); the Ch. 3-4 scenarios start level, at ``agents[].euler``."""
+    if sc.attitude.start_at_desired is None:
+        return sc.control.law == "attitude"
+    return sc.attitude.start_at_desired
 
 
 def _signal_row(p: Params, y0: np.ndarray) -> np.ndarray:

@@ -339,7 +339,11 @@ class Attitude(_Model):
     # mass; zero: no torque), cancelled by M_i = M_bar_i - tau_{i,f} when f_i is measured
     contact_offset: Vec3 = [0.0, 0.0, 0.0]
     cancel_contact_torque: bool = True
-    start_at_desired: bool = False  # quadcopters start at their desired attitude (5.5.1)
+    # Quadcopters start at the attitude their force law asks for at t = 0, at rest (5.5.1), or
+    # (false) at agents[].euler. Unset: true for control.law = "attitude" (Ch. 5: started
+    # level, 5.5.3-a's PD transient tips the payload over, |q_v^e| = 0.98), false otherwise
+    # (Ch. 3-4 start level); assembly.starts_at_desired resolves it.
+    start_at_desired: Optional[bool] = None
 
 
 class AgentDefaults(_Model):
