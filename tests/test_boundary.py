@@ -254,3 +254,19 @@ def test_the_step_warning_of_a_huge_mode_names_a_step_and_raises_no_numpy_warnin
     assert step, [str(w.message) for w in caught]
     bound = float(re.search(r"dt <= (\S+) s", step[0]).group(1))
     assert 0.0 < bound < 1e-90
+
+
+@pytest.mark.parametrize("parameter,message", [
+    ('grid = [1.0, nan]', "parameters.0.grid.1: must hold finite numbers, got nan"),
+    ('grid = { start = 1.0, stop = inf, num = 3 }', "parameters.0.grid.stop: must be a finite"),
+    ('distribution = "uniform"\nlow = 1.0\nhigh = inf', "parameters.0.high: must be a finite "
+     "number, got inf"),
+    ('distribution = "normal"\nmean = nan\nstd = 0.1', "parameters.0.mean: must be a finite"),
+], ids=["grid value", "range", "uniform bound", "normal mean"])
+def test_sweep_specs_refuse_non_finite_numbers(tmp_path, parameter, message):
+    from cooplift.sweep import SweepError, load_spec
+    f = tmp_path / "s.toml"
+    f.write_text(f'base = "thesis/3.2.2"\n[[parameters]]\npath = "payload.mass"\n{parameter}\n')
+    with pytest.raises(SweepError) as e:
+        load_spec(f)
+    assert message in str(e.value) and "\n" not in str(e.value), e.value

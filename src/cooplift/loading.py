@@ -26,9 +26,9 @@ def format_error(err: ValidationError, source: str, what: str = "scenario") -> s
     """pydantic's first error as one line, ``source: field.path: rule``."""
     e = err.errors()[0]
     # a key that is not a plain name (an unknown key can be any string) is quoted, so the
-    # message stays on one line
+    # message stays on one line; validator wrappers and union tags ("as-...") are no keys
     loc = ".".join(str(p) if re.fullmatch(r"[\w-]+", str(p)) else json.dumps(str(p))
-                   for p in e["loc"] if not str(p).startswith("function-"))
+                   for p in e["loc"] if not str(p).startswith(("function-", "as-")))
     msg = " ".join(e["msg"].removeprefix("Value error, ").split())
     if e["type"] == "extra_forbidden":
         msg = "unknown key"

@@ -18,12 +18,13 @@ import json
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Callable, Literal, Optional, Union
+from typing import Annotated, Any, Callable, Literal, Optional, Union
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError,
+                      model_validator)
 
 from . import __version__
 from .atomic import atomic_path, remove_partial
@@ -80,7 +81,11 @@ class Parameter(_Model):
 
     path: Union[str, list[str]]
     name: Optional[str] = None
-    grid: Optional[Union[list[Any], Range]] = None
+    # a table is a Range, anything else a list (so that errors name the Range's fields)
+    grid: Optional[Annotated[Union[Annotated[list[Any], Tag("as-values")],
+                                   Annotated[Range, Tag("as-range")]],
+                             Discriminator(lambda v: "as-range" if isinstance(v, (dict, Range))
+                                           else "as-values")]] = None
     distribution: Optional[Literal["uniform", "normal", "log-uniform"]] = None
     low: Optional[float] = None       # uniform, log-uniform
     high: Optional[float] = None
