@@ -19,7 +19,6 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
-import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -93,7 +92,7 @@ def main():
     rate = args.runs * sim.t_final / wall
     print(f"Monte Carlo of thesis/4.2.5: {args.runs} runs of {sim.t_final:g} s, RK4 dt = "
           f"{sim.dt * 1e3:g} ms, metrics every {sim.output_dt * 1e3:g} ms, batch "
-          f"{plan.batch_size}, {numba.get_num_threads()} threads ({numba.threading_layer()})")
+          f"{plan.batch_size}, {os.cpu_count()} Python threads over the run's kernel (GIL released)")
     print(f"{ok}/{args.runs} completed in {wall:.1f} s wall, {cpu:.1f} s CPU: {rate:.0f} "
           f"scenario-s per wall-s, {args.runs * sim.t_final / cpu:.0f} per CPU-s "
           f"(load average before: {load:.2f})", flush=True)

@@ -67,9 +67,10 @@ class Workspace:
     """The buffers of one fixed-step run of ``p`` with a tableau of ``stages`` stages.
 
     They are views of one allocation, each starting 5 cache lines past the end of the one
-    before: apart, numpy placed them at addresses that differ per process, and where two hot
-    buffers met at the same offset modulo 4 KiB, loads waited on stores to the other (4.2.5
-    ran at 820x in some processes, 1470x in others)."""
+    before, so that no two hot buffers meet at the same offset modulo 4 KiB (where loads
+    wait on stores to the other). Runs of 4.2.5 differ by up to 1.6x between processes on
+    the project's VM, but later scans of fixed buffer addresses showed no layout effect: that
+    variance follows the host (docs/performance.md), and this layout is a precaution."""
 
     def __init__(self, p, stages: int):
         m = p.core.control_at + p.n * p.core.nc

@@ -110,8 +110,10 @@ class Term(_Model):
 
     value: Vec3
     law: Literal["const", "ramp", "decay", "sin", "cos", "linear"] = "const"
-    tau: Pos = 1.0          # time constant of ramp/decay (s)
-    omega: float = 0.0      # angular frequency of sin/cos (rad/s)
+    # time constant of ramp/decay (s) and angular frequency of sin/cos (rad/s), bounded so
+    # that the rates the laws log (1/tau^2, omega^2) stay finite; shorter is a step
+    tau: Annotated[float, Field(ge=1e-6)] = 1.0
+    omega: Annotated[float, Field(ge=-1e6, le=1e6)] = 0.0
     phase: float = 0.0      # phase of sin/cos (rad)
     start: float = 0.0
     stop: OrInf = float("inf")      # inf: the term never ends

@@ -122,6 +122,18 @@ def column(col: int, n: int) -> tuple:
     return agent, next(s.name for s in items if table[s.name] <= offset < table[s.name] + s.size)
 
 
+def column_ids(n: int):
+    """For each column of a signal row of n agents, the index of its signal (agent by agent,
+    then the team's), as an int array."""
+    import numpy as np  # noqa: PLC0415 (the registry itself needs no numpy)
+
+    ids = np.empty(width(n), dtype=np.int64)
+    for col in range(ids.size):
+        agent, name = column(col, n)
+        ids[col] = _names.index(name) + (0 if agent is None else agent * len(_names))
+    return ids
+
+
 def info(name: str) -> Signal:
     """The registry entry (unit, size, description) of a signal."""
     for sig in AGENT_SIGNALS + TEAM_SIGNALS:

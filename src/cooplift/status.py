@@ -56,13 +56,15 @@ def report(status: np.ndarray) -> dict:
 
 def signal_failure(T: np.ndarray, S: np.ndarray, n: int):
     """The first logged row at which a signal that the run logs (finite in some row) is not
-    finite, as ``(row, report)`` like :func:`report`; None if there is none. The kernel
+    finite, as ``(row, report)`` like :func:`report`; None if there is none. A signal that
+    does not apply to the structure is NaN throughout and is not checked. The kernel
     checks the state at every step; a signal computed from a finite state can still
     overflow (a spring of 1e-300 N/m stores f^2 / 2k)."""
     from . import signals  # noqa: PLC0415
 
     bad = ~np.isfinite(S)
-    logged = ~bad.all(axis=0)
+    ids = signals.column_ids(n)   # a signal is logged if any column of it is finite somewhere
+    logged = np.bincount(ids, weights=(~bad).any(axis=0), minlength=ids.max() + 1)[ids] > 0
     rows = np.flatnonzero((bad & logged).any(axis=1))
     if rows.size == 0:
         return None
