@@ -21,6 +21,7 @@ from cooplift.analysis import settling_time
 from cooplift.control.payload_attitude import FD_RATE_EXACT, FD_RATE_ZERO
 from cooplift.geometry import quat_to_R
 from cooplift.assembly import build, state_layout
+from cooplift.schema import ScenarioWarning
 
 from cooplift.loading import from_dict, read_document
 
@@ -253,6 +254,7 @@ def _team(n_points, q_v_d=None, axis=None, angle=None, inertia=(0.0135,) * 3, lo
     data["control"]["payload_attitude"] = {**target, "k_q": 2.0, "k_Omega": 1.0}
     data["payload"]["inertia"] = list(inertia)
     data["attitude"]["loop"] = loop
+    data["control"]["allow_unbalanced_setpoints"] = True   # the offset, on purpose
     return from_dict(data)
 
 
@@ -291,7 +293,9 @@ def test_user_squeeze_is_projected_on_the_null_space():
         else:
             extra_i = np.tile(extra, (3, 1))
         ov = {f"agents[{i}].squeeze": [{"value": list(s[i] + extra_i[i])}] for i in range(3)}
-        r = cl.simulate(cl.variant(base, {**short, **ov}))
+        with pytest.warns(ScenarioWarning, match="must be internal"):   # allowed, and said
+            r = cl.simulate(cl.variant(base, {**short, **ov,
+                                              "control.allow_unbalanced_setpoints": True}))
         assert np.abs(r["f_d"] - ref["f_d"]).max() < 1e-9
 
 
