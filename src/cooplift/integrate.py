@@ -270,22 +270,31 @@ def amplification(tableau, z):
     return 1 + z * sum(B[i] * g[i] for i in range(B.size))
 
 
+def jacobian(p, y, t, rel=1e-6):
+    """d(dy/dt)/dy of the closed loop at (t, y) by central differences of :func:`rhs`, state j
+    moved by ``rel * max(1, |y_j|)`` (2m evaluations). Non-finite rates give non-finite
+    entries, for the caller to judge."""
+    m = y.size
+    J = np.empty((m, m))
+    for j in range(m):
+        e = rel * max(1.0, abs(y[j]))
+        up, down = y.copy(), y.copy()
+        up[j] += e
+        down[j] -= e
+        with np.errstate(invalid="ignore", over="ignore"):
+            J[:, j] = (rhs(t, up, p) - rhs(t, down, p)) / (2 * e)
+    return J
+
+
 def unstable_step(p, y, t, dt, tableau):
     """The worst mode of the linearization at (t, y) that a step ``dt`` of ``tableau``
     amplifies beyond both 1 and its exact growth exp(lambda dt), as (lambda, |R(lambda dt)|,
     the largest step that keeps every mode within those bounds); None if there is none.
 
-    The Jacobian is from central differences of the right-hand side; a mode that decays in
-    the model but grows under the step makes the run diverge, however it starts."""
-    m = y.size
-    J = np.empty((m, m))
-    for j in range(m):
-        e = 1e-6 * max(1.0, abs(y[j]))
-        up, down = y.copy(), y.copy()
-        up[j] += e
-        down[j] -= e
-        with np.errstate(invalid="ignore", over="ignore"):   # judged just below
-            J[:, j] = (rhs(t, up, p) - rhs(t, down, p)) / (2 * e)
+    The Jacobian is from central differences of the right-hand side (:func:`jacobian`); a
+    mode that decays in the model but grows under the step makes the run diverge, however it
+    starts."""
+    J = jacobian(p, y, t)
     if not np.all(np.isfinite(J)):
         return None   # no linearization to judge (the run reports what goes wrong)
     lam = np.linalg.eigvals(J)
