@@ -10,18 +10,25 @@ GAINS = [0.25, 0.5, 1.0, 2.0, 4.0]
 
 
 def pd_length_table():
+    """3.2.2 against L over its first 3 s (RK8 at 2 ms; the scenario's 10 ms step is unstable
+    for L = 0.02 m). The whole run, per agent and axis, and the modes: tools/spring_modes.py."""
     sc = cl.load_scenario("thesis/3.2.2")
-    print("| L (m) | status | HF contact-force ripple 0-3 s (N rms) | max abs f_x (N) "
-          "| roll/pitch error < 0.01 rad from (s) |")
+    print("| L (m) | status | HF contact-force ripple 0-3 s, x / y / z (N rms, max over agents) "
+          "| max abs f_x (N) | roll/pitch error < 0.01 rad from (s) |")
     for L in [0.02, 0.05, 0.1, 0.2, 0.5, 1.0]:
-        tr = cl.simulate(cl.variant(sc, {"attitude.length": L, "simulation.output_dt": 0.002}))
-        t, f = tr.t, tr["f"][:, 0, 2]
-        smooth = np.convolve(f, np.ones(25) / 25, mode="same")   # 50 ms moving average
+        tr = cl.simulate(cl.variant(sc, {"attitude.length": L, "simulation.dt": 0.002,
+                                         "simulation.output_dt": 0.002}))
+        t, f = tr.t, tr["f"]
         w = (t > 0.1) & (t < 3)
-        ripple = np.sqrt(np.mean((f - smooth)[w] ** 2))
+        ripple = []
+        for c in range(3):   # 50 ms moving average removed, per agent
+            hf = [f[:, i, c] - np.convolve(f[:, i, c], np.ones(25) / 25, mode="same")
+                  for i in range(f.shape[1])]
+            ripple.append(max(np.sqrt(np.mean(x[w] ** 2)) for x in hf))
         ts = settling_time(t, tr["euler_error"][:, :, :2], 0.0, 0.01)
-        print(f"| {L} | {tr.meta['status']['message'][:9]} | {ripple:.3f} "
-              f"| {np.abs(tr['f'][:, :, 0]).max():.2f} | {ts:.2f} |")
+        print(f"| {L} | {tr.meta['status']['message'][:9]} | "
+              + " / ".join(f"{x:.3f}" for x in ripple)
+              + f" | {np.abs(f[:, :, 0]).max():.2f} | {ts:.2f} |")
 
 
 def gain_table(name, label, reduce, target, band):
