@@ -53,19 +53,93 @@ def test_desired_attitude_rates_match_finite_differences_along_the_run(run_323):
             assert np.abs(now["Omega_des"][0, i] - vee).max() < 1e-5 * max(1.0, np.abs(vee).max())
 
 
-def test_exact_feedforward_settles_faster_than_the_shortcut():
-    """Omega_d = Omega_d' = 0 against the exact terms, at 1 ms: measured max |f_z - f_z^d| of
-    agent 1 in 5-10 s is 0.0017 N (exact) and 0.044 N (shortcut), in 15-20 s 8e-11 and 9e-5."""
-    sc = cl.variant(cl.load_scenario("thesis/3.2.3"),
-                    {"simulation.dt": 0.001, "simulation.output_dt": 0.001})
-    err = {}
+#: 60 s at RK8 2 ms: the scenario's 10 ms step damps the 41 Hz modes numerically by 0.035 1/s
+#: (RK8's |R(i omega h)| at omega h = 2.58), more than the shortcut's x mode decays or grows.
+LONG = {"simulation.t_final": 60.0, "simulation.dt": 0.002, "simulation.output_dt": 0.002}
+
+
+def _ptp(r, a, b):
+    """Peak-to-peak of f_i - f_i^d over [a, b) s: array (agent, axis)."""
+    e = r["f_error"][(r.t >= a) & (r.t < b)]
+    return e.max(axis=0) - e.min(axis=0)
+
+
+@pytest.fixture(scope="module")
+def feedforward_runs():
+    sc = cl.variant(cl.load_scenario("thesis/3.2.3"), LONG)
+    return {ff: cl.simulate(cl.variant(sc, {"attitude.feedforward": ff})) for ff in ("exact", "zero")}
+
+
+def test_exact_feedforward_damps_every_contact_force_ring_and_the_shortcut_not_the_x_ring(
+        feedforward_runs):
+    """docs/thesis-notes.md, "Exact feed-forward against the shortcut": peak-to-peak of
+    f_i - f_i^d on every agent and axis (tools/spring_modes.py prints the table)."""
+    exact, zero = feedforward_runs["exact"], feedforward_runs["zero"]
+    assert exact.ok and zero.ok
+    # exact: every component down by > 1e3 from 5-10 s to 40-60 s, below 1e-6 N at the end
+    # (measured at most 3.8e-3 N in 5-10 s; 1.9e-7 N in 40-60 s, f_x's rounding floor)
+    assert np.all(_ptp(exact, 5, 10) < 1e-2)
+    assert np.all(_ptp(exact, 40, 60) < 1e-6)
+    # shortcut, x (both agents): the 41 Hz ring does not decay (3.3, 3.0, 3.0, 3.0 N in 5-10,
+    # 10-20, 20-40, 40-60 s)
+    x = np.array([_ptp(zero, a, b)[:, 0] for a, b in ((10, 20), (20, 40), (40, 60))])
+    assert np.all((x > 2.7) & (x < 3.3))
+    assert np.all((x[2] / x[0] > 0.98) & (x[2] / x[0] < 1.05))
+    # y: decays at about 0.06 1/s (1.4e-3, 7.6e-4, 2.3e-4 N)
+    assert np.all((x := _ptp(zero, 40, 60)[:, 1]) > 1e-4) and np.all(x < 5e-4)
+    assert np.all(_ptp(zero, 40, 60)[:, 1] / _ptp(zero, 10, 20)[:, 1] < 0.3)
+    # z: 0.076 N in 5-10 s, 9.4e-6 N in 40-60 s (the x ring's second harmonic)
+    assert np.all(_ptp(zero, 5, 10)[:, 2] > 10 * _ptp(exact, 5, 10)[:, 2])
+    assert np.all(_ptp(zero, 40, 60)[:, 2] < 5e-5)
+    # the x ring is at the team mode's 41.09 Hz and grows at about 4e-4 1/s (eigenvalue 4.4e-4)
+    for i in range(2):
+        e = zero["f_error"][:, i, 0]
+        m = zero.t >= 10.0
+        spec = np.abs(np.fft.rfft((e[m] - e[m].mean()) * np.hanning(m.sum())))
+        assert np.fft.rfftfreq(m.sum(), 0.002)[np.argmax(spec)] == pytest.approx(41.09, abs=0.05)
+        mids = np.arange(10.5, 60.0, 1.0)
+        amp = [np.ptp(e[(zero.t >= t - 0.5) & (zero.t < t + 0.5)]) for t in mids]
+        growth = np.polyfit(mids, np.log(amp), 1)[0]
+        assert 2e-4 < growth < 8e-4, growth
+
+
+def test_the_shortcut_leaves_two_spring_modes_unstable(feedforward_runs):
+    """Eigenvalues of the closed loop's Jacobian at the converged end state (docs/thesis-notes.md):
+    with the exact terms every spring mode decays at Gamma/(4m) = 1.667 1/s (agents with each
+    other against the payload, 258.2 rad/s) or Gamma/(2m) = 3.333 1/s (agents against each
+    other, 182.6 rad/s); with the shortcut one of each pair (x) grows, at 4.4e-4 and 1.8e-3 1/s."""
+    sc = cl.variant(cl.load_scenario("thesis/3.2.3"), LONG)
+    y, t = feedforward_runs["exact"].states[-1], feedforward_runs["exact"].t[-1]
+    spring = {}
     for ff in ("exact", "zero"):
-        r = cl.simulate(cl.variant(sc, {"attitude.feedforward": ff}))
-        e = np.abs(r["f_error"][:, 0, 2])
-        err[ff] = [e[(r.t >= a) & (r.t < a + 5)].max() for a in (5.0, 15.0)]
-    assert err["exact"][1] < 1e-8
-    assert err["zero"][0] > 10 * err["exact"][0]
-    assert err["zero"][1] > 1e3 * err["exact"][1]
+        p, _ = build(cl.variant(sc, {"attitude.feedforward": ff}))
+        lam = np.linalg.eigvals(integrate.jacobian(p, y, t))
+        spring[ff] = lam[lam.imag > 50.0]
+        assert spring[ff].size == 6 and np.all(lam.real < 1e-2)
+    team = spring["exact"][np.abs(spring["exact"].imag - 258.2) < 1]
+    squeeze = spring["exact"][np.abs(spring["exact"].imag - 182.5) < 1]
+    assert team.size == squeeze.size == 3
+    assert np.allclose(team.real, -5.0 / 3.0, rtol=0.01)
+    assert np.allclose(squeeze.real, -10.0 / 3.0, rtol=0.01)
+    growing = spring["zero"][spring["zero"].real > 0]
+    growing = growing[np.argsort(growing.imag)]
+    assert growing.size == 2
+    assert growing.real == pytest.approx([1.77e-3, 4.4e-4], rel=0.05)      # 182.57j, 258.20j
+    assert growing.imag == pytest.approx([182.57, 258.20], abs=0.05)
+    rest = np.sort(spring["zero"][spring["zero"].real < 0].real)
+    assert rest == pytest.approx([-3.27, -1.64, -0.0587, -0.0297], rel=0.02)   # z, z, y, y
+
+
+def test_the_scenario_step_damps_the_shortcut_x_ring_numerically():
+    """At 3.2.3's own RK8 10 ms the shortcut's x ring decays (2.1, 1.5, 0.74 N in 10-20,
+    20-40, 40-60 s, about 0.035 1/s): RK8's damping at omega h = 2.58, not the model's."""
+    sc = cl.variant(cl.load_scenario("thesis/3.2.3"),
+                    {"simulation.t_final": 60.0, "attitude.feedforward": "zero"})
+    r = cl.simulate(sc)
+    x = np.array([_ptp(r, a, b)[:, 0] for a, b in ((10, 20), (40, 60))])
+    assert np.all((x[0] > 1.8) & (x[0] < 2.4) & (x[1] > 0.6) & (x[1] < 0.9))
+    R = integrate.amplification(integrate.TABLEAUX["rk8"], 1j * 258.2 * 0.01)
+    assert -np.log(abs(R)) / 0.01 == pytest.approx(0.035, rel=0.02)
 
 
 def test_rotation_stays_orthonormal_over_60_s():
