@@ -117,7 +117,7 @@ def modes(sc, y, t):
     of the six by the agents' velocities along the axis, v_1 + v_2 for "team" and v_1 - v_2
     for "squeeze" (one assignment over all six, so that a repeated eigenvalue, whose
     eigenvectors mix the axes, still fills each key once). The others: every eigenvalue with
-    Im >= 0 that is not a spring mode and not zero (|lambda| > 1e-6: the positions and the six
+    Im >= 0 that is not a spring mode and not zero (|lambda| > 1e-3: the positions and the six
     directions off SO(3) of each R), the slowest first."""
     from scipy.optimize import linear_sum_assignment
 
@@ -132,7 +132,7 @@ def modes(sc, y, t):
                   for k in spring])
     rows, cols = linear_sum_assignment(-W)
     found = {keys[j]: complex(lam[spring[k]]) for k, j in zip(rows, cols)}
-    other = [complex(x) for x in np.delete(lam, spring) if x.imag >= 0 and abs(x) > 1e-6]
+    other = [complex(x) for x in np.delete(lam, spring) if x.imag >= 0 and abs(x) > 1e-3]
     return found, sorted(other, key=lambda x: -x.real)
 
 
