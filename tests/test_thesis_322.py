@@ -29,7 +29,7 @@ def test_velocities_and_contact_forces_converge(thesis_322):
 def test_roll_and_pitch_track_their_desired_values_within_6_s(thesis_322):
     t = thesis_322.t
     err = np.abs(thesis_322["euler_error"][t >= 6.0][:, :, :2])
-    assert err.max() < 0.005  # rad
+    assert err.max() < 6e-5  # rad; measured 4.6e-5 (docs/thesis-notes.md, PD attitude law)
     # and the roll settles at the tilt the squeeze force asks for, atan(2 / 14.715)
     assert np.allclose(np.abs(thesis_322["euler"][-1, :, 0]), np.arctan(2 / 14.715), atol=1e-3)
 
@@ -39,7 +39,8 @@ def test_printed_pd_law_fails_and_corrected_one_converges(thesis_322):
     printed = cl.simulate(cl.variant(sc, {"attitude.form": "printed"}))
     assert not printed.ok
     assert printed.meta["status"]["code"] == cl.status.FZ_NONPOSITIVE
-    assert printed.t[-1] < 2.0
+    assert printed.meta["status"]["agent"] == 1
+    assert printed.meta["status"]["time"] == pytest.approx(0.74, abs=0.015)   # measured 0.740 s
     assert thesis_322.ok and thesis_322.t[-1] == pytest.approx(20.0)
 
 

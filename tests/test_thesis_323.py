@@ -5,7 +5,8 @@ import pytest
 
 import cooplift as cl
 from cooplift import integrate
-from cooplift.assembly import build
+from cooplift.analysis import settling_time
+from cooplift.assembly import build, state_layout
 from cooplift.trajectory import split_signals
 
 
@@ -19,8 +20,9 @@ def test_velocities_forces_and_attitude_error_converge(run_323):
     assert np.allclose(run_323["v_c"][-1], [2.0, 0.0, 0.0], atol=1e-6)
     assert np.allclose(run_323["f"][-1], [[0, 2, 7.3575], [0, -2, 7.3575]], atol=1e-5)
     assert run_323["psi_att"][-1].max() < 1e-9
-    # the exact law asks for large moments in the first instants (docs/thesis-notes.md)
-    assert 10.0 < np.abs(run_323["torque"]).max() < 100.0
+    # the exact law asks for large moments in the first instants (docs/thesis-notes.md):
+    # measured 36.4 N m on one axis, 38.6 N m in norm, at the logged 10 ms rows
+    assert 30.0 < np.abs(run_323["torque"]).max() < 45.0
 
 
 def _signals_at(p, y, t):
@@ -142,25 +144,45 @@ def test_the_scenario_step_damps_the_shortcut_x_ring_numerically():
     assert -np.log(abs(R)) / 0.01 == pytest.approx(0.035, rel=0.02)
 
 
+def _drift(R):
+    """max ||R^T R - I|| (entries) over rows and agents of R (k, agent, 3, 3)."""
+    return np.abs(np.einsum("kiab,kiac->kibc", R, R) - np.eye(3)).max()
+
+
 def test_rotation_stays_orthonormal_over_60_s():
+    """docs/thesis-notes.md, "Keeping R on SO(3)": with the Newton-Schulz step after every
+    integrator step the drift stays at rounding (measured 2.7e-15, RK8 10 ms; 1.3e-15, RK4
+    2 ms); without it, RK4 at 2 ms leaves 7e-7 after the first 0.5 s and 7.9e-7 at 60 s."""
     sc = cl.variant(cl.load_scenario("thesis/3.2.3-rotating"), {"simulation.t_final": 60.0})
     r = cl.simulate(sc)
-    R = r["R"]
-    drift = np.abs(np.einsum("kiab,kiac->kibc", R, R) - np.eye(3)).max()
-    assert r.ok and drift < 1e-9
+    assert r.ok and _drift(r["R"]) < 1e-14
+    rk4 = cl.variant(sc, {"simulation.method": "rk4", "simulation.dt": 0.002})
+    p, y0 = build(rk4)
+    drift = {}
+    for reproject in (0, 1):
+        q = p._replace(rotation=p.rotation._replace(reproject=reproject))
+        _, Y, _, rows, _ = integrate.fixed_step(y0, 0.0, 0.002, 6001, 5, q,
+                                                integrate.TABLEAUX["rk4"], log=False)
+        R = np.stack([Y[:rows, state_layout(rk4).index("R", i)] for i in range(2)], axis=1)
+        drift[reproject] = (_drift(R[:51].reshape(-1, 2, 3, 3)), _drift(R.reshape(-1, 2, 3, 3)))
+    assert drift[1][1] < 1e-14
+    assert 3e-7 < drift[0][0] < 2e-6 and 3e-7 < drift[0][1] < 2e-6
 
 
 def test_inverted_quadcopter_recovers_only_with_the_projected_clipped_thrust():
     sc = cl.load_scenario("examples/inverted-recovery")
     good = cl.simulate(sc)
     assert good.ok and good["psi_att"][-1, 0] < 1e-9
+    # docs/thesis-notes.md: Psi < 1e-9 from 8.24 s, 25.0 m lost while upside down
+    assert settling_time(good.t, good["psi_att"][:, 0], 0.0, 1e-9) == pytest.approx(8.24, abs=0.1)
     lost = good["x"][0, 0, 2] - good["x"][:, 0, 2].min()
-    assert 5.0 < lost < 50.0              # measured 25.0 m: the price of falling while upside down
-    for bad in ({"attitude.thrust": "norm", "attitude.thrust_clip": False},   # T = |F| (2.20)
-                {"attitude.loop": "pd"}):                                      # Euler PD (2.16)
+    assert lost == pytest.approx(25.0, abs=0.2)
+    for bad, stop in (({"attitude.thrust": "norm", "attitude.thrust_clip": False}, 0.536),  # (2.20)
+                      ({"attitude.loop": "pd"}, 0.566)):                       # Euler PD (2.16)
         r = cl.simulate(cl.variant(sc, bad))
         assert not r.ok and r.meta["status"]["code"] == cl.status.BOUND
-        assert r["thrust"].max() > 10 * good["thrust"][0, 0]     # the thrust runs away
+        assert r.meta["status"]["time"] == pytest.approx(stop, abs=0.01)
+        assert r["thrust"].max() > 10 * good["thrust"][0, 0]     # runs away: 481 N, 486 N
 
 
 def test_euler_path_reports_gimbal_lock():

@@ -19,6 +19,8 @@ def runs():
 def test_adaptive_law_recovers_the_mass_in_sum(runs):
     M = runs["4.1.3"]["M_hat"][-1]
     assert M.sum() == pytest.approx(1.5, abs=2e-3)
+    # without consensus each keeps its initial offset (Remark 4.1; docs/thesis-notes.md, Ch. 4)
+    assert np.allclose(M, [0.6, 0.9], atol=2e-3)
     assert np.allclose(runs["4.1.3"]["f"][-1, :, 2], M * G, atol=1e-3)  # f_i -> M_hat_i g (4.3)
 
 

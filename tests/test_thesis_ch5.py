@@ -260,16 +260,19 @@ SQUARE = 0.15 * np.array([[1.0, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]])
 OCTAHEDRON = 0.15 * np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
 
 
-@pytest.mark.parametrize("points, axis, angle, inertia", [
-    (SQUARE, [1, -2, 3], np.deg2rad(120), (0.0135,) * 3),
-    (OCTAHEDRON, [0.3, 1, -0.5], np.deg2rad(150), (0.010, 0.0135, 0.020)),
+@pytest.mark.parametrize("points, axis, angle, inertia, settle, end", [
+    (SQUARE, [1, -2, 3], np.deg2rad(120), (0.0135,) * 3, 7.65, 4.2e-6),
+    (OCTAHEDRON, [0.3, 1, -0.5], np.deg2rad(150), (0.010, 0.0135, 0.020), 10.57, 1.8e-5),
 ], ids=["N=4 square", "N=6 octahedron"])
-def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia):
+def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia, settle, end):
+    """docs/thesis-notes.md, Ch. 5, General N: |q_v^e| < 1e-3 from ``settle`` s, ``end`` at 30 s."""
     sc = _team(points, axis=axis, angle=angle, inertia=inertia)
     r = cl.simulate(sc)
     assert r.ok, r.meta["status"]["message"]
     q_d = sc.control.payload_attitude.q_d
     assert norms(r, "q_v_e")[0] == pytest.approx(np.sin(angle / 2))
+    assert settling_time(r.t, norms(r, "q_v_e"), 0.0, 1e-3) == pytest.approx(settle, abs=0.1)
+    assert norms(r, "q_v_e")[-1] == pytest.approx(end, rel=0.05)
     assert np.abs(np.abs(r["q_c"][-1] @ q_d) - 1.0) < 1e-8
     assert norms(r, "q_v_e")[-1] < 1e-4 and norms(r, "Omega_c")[-1] < 1e-4
     assert norms(r, "xi")[-1].max() < 1e-3 and norms(r, "z_tilde")[-1].max() < 1e-6

@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 import cooplift as cl
 from cooplift import integrate
+from cooplift.analysis import settling_time
 from cooplift.models import manipulator as am
 from cooplift.assembly import build, state_layout
 
@@ -28,10 +29,10 @@ def test_velocities_estimates_and_forces_converge(runs, name, v_end):
     r = runs[name]
     assert np.allclose(r["v"][-1], v_end, atol=1e-6)          # Figs. 6.2, 6.8
     assert np.allclose(r["v_c"][-1], v_end, atol=1e-6)        # Figs. 6.3, 6.9
-    assert r["M_hat"][-1].sum() == pytest.approx(0.5, abs=1e-6)   # Figs. 6.4, 6.10
+    assert r["M_hat"][-1].sum() == pytest.approx(0.5, abs=1e-12)  # Figs. 6.4, 6.10; (6.48)
     f = r["f"][-1]
     assert np.allclose(f[:, :2], [[0.0, 2.0], [0.0, -2.0]], atol=1e-6)   # Figs. 6.5, 6.11
-    assert f[:, 2].sum() == pytest.approx(0.5 * G, abs=1e-5)
+    assert f[:, 2].sum() == pytest.approx(0.5 * G, abs=1e-12)
     assert np.allclose(f[:, 2], r["M_hat"][-1] * G, atol=1e-6)      # f_z -> M_hat_i g (6.48)
     # (6.54): only x_c, y_c and phi move; the joints and the height stay put
     q = r["q"]
@@ -114,6 +115,11 @@ def test_closed_loop_matches_scipy_dop853_on_the_numpy_rhs(runs, name):
     assert sol.success
     dev = np.abs(r.states[k] - sol.y.T).max(axis=0)
     assert dev.max() < 2e-7   # measured 1.5e-8 (6.4.2), 6.5e-8 (6.4.3: v_d has kinks)
+    # at 5 ms: measured 5.8e-7 (6.4.2) and 2.6e-6 (6.4.3) (docs/thesis-notes.md, Ch. 6)
+    coarse = cl.simulate(cl.variant(sc, {"simulation.dt": 0.005}))
+    assert np.allclose(coarse.t[k], r.t[k])
+    dev5 = np.abs(coarse.states[k] - sol.y.T).max()
+    assert 20 * dev.max() < dev5 < 1e-5
 
 
 def test_x_then_y_axes_stop_with_the_singularity_status():
@@ -131,6 +137,31 @@ def test_x_then_y_axes_stop_with_the_singularity_status():
     st = low.meta["status"]
     assert st["code"] == cl.status.SINGULAR_JACOBIAN and 0.0 < st["time"] < 0.02
     assert np.all(np.isfinite(low.states))
+
+
+def test_both_joints_about_plus_x_start_apart_and_still_converge():
+    """6.1.1's axes (both about +x): the end effectors start 1.14 m apart, the springs pull
+    with up to 42 N, and the run still converges (docs/thesis-notes.md, Ch. 6, joint axes)."""
+    r = cl.simulate(cl.variant(cl.load_scenario("thesis/6.4.2"), {"manipulator.joint_axes": "x,x"}))
+    assert r.ok
+    assert np.linalg.norm(r["x"][0, 0] - r["x"][0, 1]) == pytest.approx(1.142, abs=0.005)
+    assert np.linalg.norm(r["f"], axis=-1).max() == pytest.approx(42.5, abs=0.5)
+    assert np.allclose(r["v"][-1], [0.2, 0.0, 0.0], atol=1e-9)
+    assert r["M_hat"][-1].sum() == pytest.approx(0.5, abs=1e-9)
+
+
+def test_quarter_turn_errors_and_settling(runs):
+    """6.4.3 through the turn (docs/thesis-notes.md, 6.4.3's v_d): every agent's velocity error
+    below 0.057 m/s and contact-force error below 0.57 N after 1 s (claims: 0.1 m/s, 1 N);
+    below 1e-3 m/s and 1e-2 N from 4.7 s, 0.7 s after the turn."""
+    r = runs["6.4.3"]
+    xi = np.linalg.norm(r["xi"], axis=-1)
+    fe = np.linalg.norm(r["f_error"], axis=-1)
+    after = r.t >= 1.0
+    assert xi[after].max() == pytest.approx(0.0567, abs=5e-4)
+    assert fe[after].max() == pytest.approx(0.567, abs=5e-3)
+    assert settling_time(r.t, xi, 0.0, 1e-3) == pytest.approx(4.7, abs=0.05)
+    assert settling_time(r.t, fe, 0.0, 1e-2) == pytest.approx(4.7, abs=0.05)
 
 
 def test_strict_simulation_raises_on_the_singularity():
