@@ -7,6 +7,10 @@ estimate errors against the amplitude. The sweep engine (issue 8) has not landed
 branch, so this loops simulate() over the amplitudes (44 runs, about 20 s once compiled).
 
 docs/img/robustness-scenarios.png: one panel per robustness scenario.
+
+Then the tables of the section "Levant's differentiator for f_i'" (robustness/differentiator):
+the open-loop estimate error against L and the step, and the closed loop against L and the
+force noise (``python tools/robustness_figure.py --levant`` prints only these).
 """
 
 import matplotlib
@@ -112,6 +116,37 @@ def scenarios_figure(path="docs/img/robustness-scenarios.png"):
     fig.savefig(path, dpi=100)
 
 
+def levant_tables():
+    """robustness/differentiator (3.2.3 team, 20 s): max |f_i' estimate - f_i'| over every
+    agent and axis, after 5 s / after 10 s, with the estimate not fed back (use = "exact");
+    then the loop closed on it (use = "levant"): |xi| (max over agents) at 20 s and the f_x
+    amplitude (half peak-to-peak, both agents) after 15 s, against L and force noise."""
+    base = cl.load_scenario("robustness/differentiator")
+    print("\n| L (N/s^2) | dt 2 ms | dt 0.5 ms |\n|---|---|---|")
+    for L in (500.0, 5e3, 5e4):
+        cells = []
+        for dt in (0.002, 0.0005):
+            r = cl.simulate(cl.variant(base, {"sensing.differentiator.use": "exact",
+                                              "sensing.differentiator.lipschitz": L,
+                                              "simulation.dt": dt}))
+            e = np.abs(r["f_rate_est"] - r["f_rate"])
+            cells.append(f"{e[r.t >= 5].max():.2g} / {e[r.t >= 10].max():.2g}")
+        print(f"| {L:g} | " + " | ".join(cells) + " N/s |")
+    print("\n| L (N/s^2) | force noise (N) | max |xi| at 20 s (m/s) | max |xi| after 15 s "
+          "| f_x amplitude after 15 s (N) |\n|---|---|---|---|---|")
+    for L, noise in ((500.0, 0.0), (5e4, 0.0), (5e4, 0.001), (5e4, 0.01), (5e4, 0.05)):
+        r = cl.simulate(cl.variant(base, {"sensing.differentiator.lipschitz": L,
+                                          "sensing.force_noise": noise}))
+        xi = np.linalg.norm(r["xi"], axis=-1).max(axis=1)
+        late = r.t >= 15.0
+        print(f"| {L:g} | {noise:g} | {xi[-1]:.2g} | {xi[late].max():.2g} "
+              f"| {0.5 * np.ptp(r['f'][late, :, 0], axis=0).max():.2g} |")
+
+
 if __name__ == "__main__":
-    gust_figure()
-    scenarios_figure()
+    import sys
+
+    if "--levant" not in sys.argv:
+        gust_figure()
+        scenarios_figure()
+    levant_tables()
