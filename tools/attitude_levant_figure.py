@@ -6,7 +6,8 @@ with the force noise sigma and the differentiator constant L varied, against the
 (Hess P(z_i) z_i' of the true state) with the same noise; three noise seeds per noisy case.
 Columns: where the run stops (if it does), the time after which |q_v^e| stays below 0.01,
 max |q_v^e| and max |x_c' - v^d| over 40-60 s, max |f_i' estimate - f_i'| over 10-60 s
-(worst seed and agent). About 10 s once compiled.
+(worst seed and agent). About 10 s once compiled. Then 5.5.3-b-stable with Levant's f_i'
+(noiseless): where it stops at its 2.5 ms step, and |q_v^e| at 0.1 ms against the exact f_i'.
 """
 
 import matplotlib
@@ -87,6 +88,22 @@ def figure(path="docs/img/robustness-attitude-levant.png"):
     print(f"wrote {path}")
 
 
+def b_stable():
+    """5.5.3-b-stable with Levant's f_i' (no noise): stops at 2.5 ms, and max |q_v^e| over
+    9-12 s at 0.1 ms with L = 3e4 against the exact f_i' at the same step."""
+    b = cl.load_scenario("thesis/5.5.3-b-stable")
+    levant = lambda L: {"sensing": {"differentiator": {"lipschitz": L, "use": "levant"}}}  # noqa: E731
+    stops = [cl.simulate(cl.variant(b, levant(L))) for L in (1e3, 1e4, 1e5)]
+    print("\n5.5.3-b-stable, Levant, 2.5 ms: L = 1e3 / 1e4 / 1e5 stop at "
+          + " / ".join(f"{r.meta['status']['time']:.2f}" if not r.ok else "-" for r in stops) + " s")
+    fine = cl.variant(b, {"simulation.t_final": 12.0, "simulation.dt": 1e-4})
+    for label, sc in (("Levant L = 3e4", cl.variant(fine, levant(3e4))), ("exact", fine)):
+        r = cl.simulate(sc)
+        q = np.linalg.norm(r["q_v_e"], axis=-1)[r.t >= 9.0]
+        print(f"   0.1 ms, {label}: {'completes' if r.ok else 'stops'}, max |q_v^e| 9-12 s {q.max():.1e}")
+
+
 if __name__ == "__main__":
     table()
+    b_stable()
     figure()
