@@ -107,8 +107,9 @@ def test_desired_rates_match_finite_differences():
 
 def test_printed_first_columns_of_2_46_and_2_50_are_wrong():
     """(2.46) and (2.50) print beta' and beta'' as the first columns of Rd' and Rd''; finite
-    differences reject them (relative error about 1 at every point, measured min 0.9) and
-    accept the first columns of (2.40) and (2.47) used by desired_attitude."""
+    differences reject them (relative errors 0.44 to 12, median 1.24, over the 61 points;
+    tools/geometric_numbers.py) and accept the first columns of (2.40) and (2.47) used by
+    desired_attitude."""
     for t in TS:
         F, F_dot, F_ddot = synthetic_force(t)
         b1, b1_dot, b1_ddot = G.heading(t, OMEGA_B1)
