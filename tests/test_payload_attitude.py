@@ -462,8 +462,8 @@ def test_thesis_example_5_55_converges(rate_mode):
     assert sol.status == 0
     t, qe, om, vel, force = errors(sol, args)
     assert qe[0] > 0.7
-    assert settling_time(t, qe, 0.0, 1e-3) < 30.0     # measured 26.9 s
-    assert settling_time(t, om, 0.0, 1e-3) < 30.0     # measured 24.3 s
+    assert settling_time(t, qe, 0.0, 1e-3) < 30.0     # measured 26.9 s (27.0 with f^d' = 0)
+    assert settling_time(t, om, 0.0, 1e-3) < 30.0     # measured 24.2 s (24.3)
     assert settling_time(t, vel, 0.0, 1e-2) < 36.0    # measured 33.2 s (K_i / m_i = 0.27 1/s)
     assert qe[-1] < 1e-4 and om[-1] < 1e-4 and vel[-1] < 5e-3 and force[-1] < 1e-3
 
@@ -513,8 +513,8 @@ def test_5_56_with_gamma_0_03_converges():
     sol = simulate(args, 20.0)
     t, qe, om, vel, force = errors(sol, args)
     assert sol.status == 0
-    assert settling_time(t, qe, 0.0, 1e-3) < 8.0      # measured 6.9 s
-    assert settling_time(t, om, 0.0, 1e-3) < 8.5      # measured 7.5 s
+    assert settling_time(t, qe, 0.0, 1e-3) < 8.0      # measured 6.8 s
+    assert settling_time(t, om, 0.0, 1e-3) < 8.5      # measured 7.6 s
     assert settling_time(t, vel, 0.0, 1e-2) < 8.0     # measured 6.7 s
     assert qe[-1] < 1e-8 and om[-1] < 1e-7 and vel[-1] < 1e-6 and force[-1] < 1e-6
 
@@ -539,7 +539,7 @@ def test_general_N_converges_to_an_arbitrary_attitude(r, q_d, I_body):
     sol = simulate(args, 20.0)
     t, qe, om, vel, force = errors(sol, args)
     assert sol.status == 0 and qe[0] > 0.85
-    assert settling_time(t, qe, 0.0, 1e-3) < 9.0      # measured 7.2 s (N = 4), 7.5 s (N = 6)
+    assert settling_time(t, qe, 0.0, 1e-3) < 9.0      # measured 7.2 s (N = 4), 7.6 s (N = 6)
     assert settling_time(t, om, 0.0, 1e-3) < 9.5      # measured 7.9 s, 8.2 s
     assert settling_time(t, vel, 0.0, 1e-2) < 8.0     # measured 6.1 s, 5.5 s
     assert qe[-1] < 1e-7 and om[-1] < 1e-6 and vel[-1] < 1e-5 and force[-1] < 1e-5

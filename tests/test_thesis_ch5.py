@@ -158,7 +158,7 @@ def test_compiled_loop_matches_an_independent_reference(which, rate_mode):
              else dict(K=1.0, Gamma=0.03, k_q=2.0, k_Omega=1.0))
     err, scale = _compiled_vs_reference(gains, rate_mode)
     # RK4's truncation error at 0.5 ms on the 41 rad/s payload-rotation spring mode,
-    # (41 rad/s * 0.5 ms)^4 = 1.6e-7, bounds the agreement (measured: 3e-8 to 1e-7)
+    # (41 rad/s * 0.5 ms)^4 = 1.8e-7, bounds the agreement (measured: 3e-8 to 1e-7)
     assert (err / np.maximum(scale, 1e-2)).max() < 2e-7
     assert err[6:10].max() < 2e-9          # quaternion
     assert err[0:6].max() < 1e-9           # payload position (m) and velocity (m/s)
@@ -311,9 +311,12 @@ def test_contact_torque_is_felt_and_cancelled():
     assert np.abs(cancelled.states - plain.states).max() < 1e-9
     assert np.abs(felt.states - plain.states).max() > 0.1
     assert np.abs(cancelled["torque"] - plain["torque"]).max() > 0.01   # it did cancel something
-    # felt, the torque leaves a standing attitude error; cancelled, the error decays
-    err = lambda r: np.abs(r["euler_error"][-1]).max()
-    assert err(felt) > 3 * err(plain)
+    # felt, the torque leaves a standing roll/pitch error; cancelled, it decays (every agent,
+    # roll and pitch at 10 s: measured 3.1e-2 rad felt, 7.3e-5 rad without the offset;
+    # docs/payload-attitude.md)
+    err = lambda r: np.abs(r["euler_error"][-1, :, :2]).max()  # noqa: E731
+    assert err(felt) == pytest.approx(0.0312, rel=0.05)
+    assert err(plain) < 1e-4
 
 
 BAD = [
