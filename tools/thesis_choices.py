@@ -1,5 +1,5 @@
 """Print the measurement tables of docs/thesis-notes.md (PD length L, gains gamma, lambda, and
-the Ch. 6 gamma)."""
+the Ch. 6 gamma) and the closed-loop joint-axes table of docs/manipulator.md (section 9)."""
 
 import numpy as np
 
@@ -55,8 +55,29 @@ def am_gain_table():
               f"| {sink:.1f} | {ts:.2f} |")
 
 
+def am_axes_table():
+    """6.4.2 with other joint axes (docs/manipulator.md, "Joint axes in the closed loop"); rates
+    logged every step (2 ms)."""
+    from cooplift.analysis import check_claims
+
+    sc = cl.variant(cl.load_scenario("thesis/6.4.2"), {"simulation.output_dt": 0.002})
+    print("\n| joint axes | sigma_min(0) | run | smallest sigma_min | largest roll rate (rad/s) "
+          "| initial contact force agent 1 (N) |")
+    for axes, extra in (("-x,-x", {}), ("x,x", {}), ("x,y", {}),
+                        ("x,y", {"manipulator.singular_threshold": 1e-3}),
+                        ("x,y", {"manipulator.singular_threshold": 1e-4})):
+        tr = cl.simulate(cl.variant(sc, {"manipulator.joint_axes": axes, **extra}))
+        claims = check_claims(tr) if tr.ok else []
+        run = (f"completes, {sum(c['status'] == 'pass' for c in claims)}/{len(claims)} claims"
+               if tr.ok else f"stops at t = {tr.meta['status']['time']:.3f} s")
+        label = axes + "".join(f", threshold {v:g}" for v in extra.values())
+        print(f"| {label} | {tr['sigma_min'][0].min():.4f} | {run} | {tr['sigma_min'].min():.3f} "
+              f"| {np.abs(tr['q_rate'][:, :, 3]).max():.1f} | {np.round(tr['f'][0, 0], 1)} |")
+
+
 if __name__ == "__main__":
     pd_length_table()
     gain_table("thesis/4.1.3", "gamma", lambda M: M.sum(axis=1), 1.5, 0.015)
     gain_table("thesis/4.2.5", "lambda", lambda M: M, 0.5, 0.01)
     am_gain_table()
+    am_axes_table()
