@@ -20,7 +20,7 @@ from cooplift.assembly import build
 from cooplift.trajectory import split_signals
 
 SCENARIOS = ["thesis/3.2.2", "thesis/3.2.3", "thesis/3.2.3-rotating", "thesis/4.1.3",
-             "thesis/4.2.5", "thesis/4.2.6"]
+             "thesis/4.2.5", "thesis/4.2.6", "thesis/6.4.2"]
 STEPS = [("rk4", 0.002), ("rk8", 0.01), ("rk8", 0.005)]
 
 
