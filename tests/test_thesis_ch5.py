@@ -314,7 +314,7 @@ def test_contact_torque_is_felt_and_cancelled():
     # felt, the torque leaves a standing roll/pitch error; cancelled, it decays (every agent,
     # roll and pitch at 10 s: measured 3.1e-2 rad felt, 7.3e-5 rad without the offset;
     # docs/payload-attitude.md)
-    err = lambda r: np.abs(r["euler_error"][-1, :, :2]).max()  # noqa: E731
+    err = lambda r: np.abs(r["euler_error"][-1, :, :2]).max()
     assert err(felt) == pytest.approx(0.0312, rel=0.05)
     assert err(plain) < 1e-4
 

@@ -92,7 +92,7 @@ def b_stable():
     """5.5.3-b-stable with Levant's f_i' (no noise): stops at 2.5 ms, and max |q_v^e| over
     9-12 s at 0.1 ms with L = 3e4 against the exact f_i' at the same step."""
     b = cl.load_scenario("thesis/5.5.3-b-stable")
-    levant = lambda L: {"sensing": {"differentiator": {"lipschitz": L, "use": "levant"}}}  # noqa: E731
+    levant = lambda L: {"sensing": {"differentiator": {"lipschitz": L, "use": "levant"}}}
     stops = [cl.simulate(cl.variant(b, levant(L))) for L in (1e3, 1e4, 1e5)]
     print("\n5.5.3-b-stable, Levant, 2.5 ms: L = 1e3 / 1e4 / 1e5 stop at "
           + " / ".join(f"{r.meta['status']['time']:.2f}" if not r.ok else "-" for r in stops) + " s")

@@ -65,7 +65,7 @@ def extremes():
 
 def closed_loop():
     for mode in (0, 1):
-        def rhs(t, y):
+        def rhs(t, y, mode=mode):
             c = T.agent_chain(t, y, mode)
             R, Omega = y[6:15].reshape(3, 3), y[15:18]
             Omega_dot = np.linalg.solve(T.J, c["M"] - np.cross(Omega, T.J @ Omega))
@@ -102,7 +102,8 @@ def rigid_body():
         sol = solve_ivp(rhs, (0.0, 12.0), np.concatenate((R0.ravel(), np.zeros(3))),
                         method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
         psi = np.array([T.psi_thesis(sol.sol(t)[:9].reshape(3, 3), T.attitude(t)[0]) for t in ts])
-        last = lambda band: ts[np.nonzero(psi > band)[0][-1]]  # noqa: E731 (last time above)
+        def last(band, psi=psi):   # the last time above
+            return ts[np.nonzero(psi > band)[0][-1]]
         print(f"| {deg} deg | {psi[0]:.2f} | {last(1e-2):.2f} s | {last(1e-6):.2f} s "
               f"| {psi[-1]:.0e} |")
 

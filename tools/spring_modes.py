@@ -59,7 +59,7 @@ def split(r, i, c, width=0.1):
     """f_i,c - f_i,c^d as (ring, smooth): the smooth part is the centred moving average over
     ``width`` s, which passes 41 Hz and 29 Hz at 2.4 % and 3.4 %; the ring is the rest."""
     e = r["f_error"][:, i, c]
-    n = int(round(width / (r.t[1] - r.t[0])))
+    n = round(width / (r.t[1] - r.t[0]))
     smooth = np.convolve(e, np.ones(n) / n, mode="same")
     return e - smooth, smooth
 
@@ -104,7 +104,7 @@ def fits(r, i, c, ring_end=None):
         rate = np.nan
     leak = 0.05 * envelope(r.t, ring)[1]
     srate, (sa, sb), _ = decay_fit(r.t, smooth, floor=np.maximum(FLOOR, leak))
-    cell = lambda k, a, b: "-" if np.isnan(k) else f"{k:.3g} ({a:.0f}-{b:.0f} s)"  # noqa: E731
+    cell = lambda k, a, b: "-" if np.isnan(k) else f"{k:.3g} ({a:.0f}-{b:.0f} s)"
     return (cell(rate, a, b) + ("" if np.isnan(rate) else f", {f:.2f} Hz"), cell(srate, sa, sb))
 
 

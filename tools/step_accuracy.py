@@ -54,7 +54,7 @@ def spectrum():
     r = cl.simulate(sc)
     print("4.2.5: the largest eigenvalues of the closed loop's Jacobian (integrate.jacobian), 1/s")
     for t in (0.0, 0.5, 2.0, 10.0):
-        y = y0 if t == 0 else r.states[int(round(t / sc.simulation.output_dt))]
+        y = y0 if t == 0 else r.states[round(t / sc.simulation.output_dt)]
         lam = np.linalg.eigvals(integrate.jacobian(p, y, t))
         lam = lam[np.argsort(-np.abs(lam))]
         lam = lam[lam.imag >= 0][:6]
