@@ -79,7 +79,7 @@ def test_exact_feedforward_damps_every_contact_force_ring_and_the_shortcut_not_t
     exact, zero = feedforward_runs["exact"], feedforward_runs["zero"]
     assert exact.ok and zero.ok
     # exact: every component down by > 1e3 from 5-10 s to 40-60 s, below 1e-6 N at the end
-    # (measured at most 3.8e-3 N in 5-10 s; 1.9e-7 N in 40-60 s, f_x's rounding floor)
+    # (measured at most 3.8e-3 N in 5-10 s; 1.9e-7 N in 40-60 s, f_x's floor)
     assert np.all(_ptp(exact, 5, 10) < 1e-2)
     assert np.all(_ptp(exact, 40, 60) < 1e-6)
     # shortcut, x (both agents): the 41 Hz ring does not decay (3.3, 3.0, 3.0, 3.0 N in 5-10,
@@ -88,8 +88,9 @@ def test_exact_feedforward_damps_every_contact_force_ring_and_the_shortcut_not_t
     assert np.all((x > 2.7) & (x < 3.3))
     assert np.all((x[2] / x[0] > 0.98) & (x[2] / x[0] < 1.05))
     # y: decays at about 0.06 1/s (1.4e-3, 7.6e-4, 2.3e-4 N)
-    assert np.all((x := _ptp(zero, 40, 60)[:, 1]) > 1e-4) and np.all(x < 5e-4)
-    assert np.all(_ptp(zero, 40, 60)[:, 1] / _ptp(zero, 10, 20)[:, 1] < 0.3)
+    y_late = _ptp(zero, 40, 60)[:, 1]
+    assert np.all((y_late > 1e-4) & (y_late < 5e-4))
+    assert np.all(y_late / _ptp(zero, 10, 20)[:, 1] < 0.3)
     # z: 0.076 N in 5-10 s, 9.4e-6 N in 40-60 s (the x ring's second harmonic)
     assert np.all(_ptp(zero, 5, 10)[:, 2] > 10 * _ptp(exact, 5, 10)[:, 2])
     assert np.all(_ptp(zero, 40, 60)[:, 2] < 5e-5)
