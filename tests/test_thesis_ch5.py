@@ -159,7 +159,7 @@ def test_compiled_loop_matches_an_independent_reference(which, rate_mode):
              else dict(K=1.0, Gamma=0.03, k_q=2.0, k_Omega=1.0))
     err, scale = _compiled_vs_reference(gains, rate_mode)
     # RK4's truncation error at 0.5 ms on the 41 rad/s payload-rotation spring mode,
-    # (41 rad/s * 0.5 ms)^4 = 1.6e-7, bounds the agreement (measured: 3e-8 to 1e-7)
+    # (41 rad/s * 0.5 ms)^4 = 1.8e-7, bounds the agreement (measured: 3e-8 to 1e-7)
     assert (err / np.maximum(scale, 1e-2)).max() < 2e-7
     assert err[6:10].max() < 2e-9          # quaternion
     assert err[0:6].max() < 1e-9           # payload position (m) and velocity (m/s)
@@ -262,16 +262,19 @@ SQUARE = 0.15 * np.array([[1.0, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]])
 OCTAHEDRON = 0.15 * np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]])
 
 
-@pytest.mark.parametrize("points, axis, angle, inertia", [
-    (SQUARE, [1, -2, 3], np.deg2rad(120), (0.0135,) * 3),
-    (OCTAHEDRON, [0.3, 1, -0.5], np.deg2rad(150), (0.010, 0.0135, 0.020)),
+@pytest.mark.parametrize("points, axis, angle, inertia, settle, end", [
+    (SQUARE, [1, -2, 3], np.deg2rad(120), (0.0135,) * 3, 7.65, 4.2e-6),
+    (OCTAHEDRON, [0.3, 1, -0.5], np.deg2rad(150), (0.010, 0.0135, 0.020), 10.57, 1.8e-5),
 ], ids=["N=4 square", "N=6 octahedron"])
-def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia):
+def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia, settle, end):
+    """docs/thesis-notes.md, Ch. 5, General N: |q_v^e| < 1e-3 from ``settle`` s, ``end`` at 30 s."""
     sc = _team(points, axis=axis, angle=angle, inertia=inertia)
     r = cl.simulate(sc)
     assert r.ok, r.meta["status"]["message"]
     q_d = sc.control.payload_attitude.q_d
     assert norms(r, "q_v_e")[0] == pytest.approx(np.sin(angle / 2))
+    assert settling_time(r.t, norms(r, "q_v_e"), 0.0, 1e-3) == pytest.approx(settle, abs=0.1)
+    assert norms(r, "q_v_e")[-1] == pytest.approx(end, rel=0.05)
     assert np.abs(np.abs(r["q_c"][-1] @ q_d) - 1.0) < 1e-8
     assert norms(r, "q_v_e")[-1] < 1e-4 and norms(r, "Omega_c")[-1] < 1e-4
     assert norms(r, "xi")[-1].max() < 1e-3 and norms(r, "z_tilde")[-1].max() < 1e-6
@@ -312,9 +315,12 @@ def test_contact_torque_is_felt_and_cancelled():
     assert np.abs(cancelled.states - plain.states).max() < 1e-9
     assert np.abs(felt.states - plain.states).max() > 0.1
     assert np.abs(cancelled["torque"] - plain["torque"]).max() > 0.01   # it did cancel something
-    # felt, the torque leaves a standing attitude error; cancelled, the error decays
-    err = lambda r: np.abs(r["euler_error"][-1]).max()
-    assert err(felt) > 3 * err(plain)
+    # felt, the torque leaves a standing roll/pitch error; cancelled, it decays (every agent,
+    # roll and pitch at 10 s: measured 3.1e-2 rad felt, 7.3e-5 rad without the offset;
+    # docs/payload-attitude.md)
+    err = lambda r: np.abs(r["euler_error"][-1, :, :2]).max()
+    assert err(felt) == pytest.approx(0.0312, rel=0.05)
+    assert err(plain) < 1e-4
 
 
 BAD = [
