@@ -40,6 +40,26 @@ def gamma_scan():
                   f"| {q[-1]:.1e} | {np.linalg.norm(r['Omega_c'], axis=-1).max():.1f} |")
 
 
+def gamma_boundary(lo=0.01, hi=0.03, tol=2e-4):
+    """The smallest Gamma from which 5.5.3-b-stable's own initial condition converges
+    (|q_v^e| < 1e-3 at 30 s), by bisection of simulations, for both f^d' choices."""
+    base = cl.load_scenario("thesis/5.5.3-b-stable")
+
+    def converges(gamma, mode):
+        r = cl.simulate(cl.variant(base, {"control.Gamma": [gamma] * 3,
+                                          "control.payload_attitude.fd_rate": mode}))
+        return r.ok and np.linalg.norm(r["q_v_e"][-1]) < 1e-3
+
+    for mode in ("exact", "zero"):
+        a, b = lo, hi
+        assert not converges(a, mode) and converges(b, mode)
+        while b - a > tol:
+            m = 0.5 * (a + b)
+            a, b = (a, m) if converges(m, mode) else (m, b)
+        print(f"f^d' {mode}: converges from the thesis's start for Gamma >= {b:.4f} "
+              f"(diverges at {a:.4f})")
+
+
 def settling_table():
     print("\n| scenario | |q_v^e| < 1e-3 | |Omega_c| < 1e-3 | velocity errors < 1e-2 m/s (s) "
           "| at the end: |q_v^e|, velocity error (m/s), max_i |f_i - f_i^d| (N) |")
@@ -96,6 +116,7 @@ if __name__ == "__main__":
     step_table("thesis/5.5.3-a", 20.0)
     step_table("thesis/5.5.3-b-stable", 10.0)
     gamma_scan()
+    gamma_boundary()
     settling_table()
     pd_tail()
     printed_gains()
