@@ -764,19 +764,15 @@ class Scenario(_Model):
             out.append("agents.squeeze: the z components must be 0: the force law gives each "
                        f"agent the lift share f_z^d = s(t) M_c g / N (3.2); found {z:.3g} N")
         s_inf = timelaws.final_value([t.row() for t in self.control.setpoint_shape])[0]
-        known = self.control.law == "known"
-        if known and not abs(s_inf - 1.0) <= 1e-9:
+        found = ("it oscillates or grows without end" if np.isnan(s_inf) else
+                 f"it settles at {s_inf:.6g}")
+        if self.control.law == "known" and not abs(s_inf - 1.0) <= 1e-9:
             out.append("control.setpoint_shape: the known-mass law needs sum_i f_z^d = M_c g "
-                       f"(3.2), a shape s(t) that settles at 1; it settles at {s_inf:.6g}"
-                       if not np.isnan(s_inf) else "control.setpoint_shape: the known-mass "
-                       "law needs sum_i f_z^d = M_c g (3.2), a shape s(t) that settles at 1; "
-                       "it oscillates or grows without end")
-        if not known and not s_inf > 0:
+                       f"(3.2), a shape s(t) that settles at 1; {found}")
+        if self.control.law != "known" and not s_inf > 0:
             out.append("control.setpoint_shape: with an estimated mass f_z^d = s(t) M_hat_i g "
-                       f"(4.3) carries the payload only if s(t) settles at a positive value; "
-                       f"it settles at {s_inf:.6g}" if not np.isnan(s_inf) else
-                       "control.setpoint_shape: with an estimated mass f_z^d = s(t) M_hat_i g "
-                       "(4.3) needs a shape that settles; it oscillates or grows without end")
+                       "(4.3) carries the payload only if s(t) settles at a positive value; "
+                       f"{found}")
         return out
 
     def _check_rigid(self):
