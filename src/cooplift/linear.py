@@ -1,0 +1,490 @@
+"""Linearization of the closed loop: Jacobian, modes, damping, settling times, input matrix.
+
+``linearize(sc, at=...)`` differentiates the compiled closed loop (``integrate.evaluate``, a
+zero step of the run's own kernel, no entry point of its own) by central differences and
+returns its modes. The method and its accuracy: docs/linear-analysis.md.
+
+**Relative equilibrium.** A team that carries its payload at a constant v^d has no
+equilibrium: its positions grow. The right-hand side does not depend on the common position
+(only on differences, through the contacts), so a common translation along each axis is a
+direction ``w`` with ``J w = 0`` (a *cyclic* direction), and the states that are not positions
+can be at rest. An equilibrium here is such a relative one: every rate zero except the
+positions', which all equal the payload's. Two more kinds of direction carry no dynamics:
+those off the constraint manifolds (the six of each R_i off SO(3), the norm of q_c). The
+modes are those of J on the tangent space of the manifolds modulo the translations: with Q
+an orthonormal basis of that quotient, ``J_r = Q^T J Q`` (exact when the tangent space is
+invariant under J and J w = 0, both of which hold and are checked). A translation is removed
+only where the check finds J w = 0 (a position reference would keep it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import integrate
+from .assembly import build, state_layout
+from .schema import Scenario
+
+#: ladder of relative steps tried per state: 1e-2 down by factors of 2 to ~1e-9
+LADDER = 1e-2 * 0.5 ** np.arange(0, 24)
+EPS = np.finfo(float).eps
+
+
+class NotAnEquilibrium(ValueError):
+    """The point asked for is not a (relative) equilibrium."""
+
+
+# ---------------------------------------------------------------------------------------------
+# differentiation
+
+def derivative(f, x, scale=None, ladder=LADDER):
+    """df/dx at x by central differences, per column on a ladder of steps h_k = ladder[k] *
+    scale_j with Richardson extrapolation between h_k and h_k / 2.
+
+    For column j the pair (h_k, h_{k+1} = h_k / 2) with the smallest difference
+    |D(h_k) - D(h_{k+1})| is kept: it is three times the truncation error of D(h_{k+1}) where
+    truncation dominates (error c h^2), and the size of the rounding noise where that does.
+    Returns (D, E, h): D the Richardson value (4 D(h/2) - D(h)) / 3, E elementwise the
+    estimate |D(h) - D(h/2)| / 3 + rounding (an upper bound of D's error where the ladder is in
+    the truncation range), h the step used per column."""
+    x = np.asarray(x, dtype=float)
+    f0 = np.asarray(f(x), dtype=float)
+    scale = np.maximum(1.0, np.abs(x)) if scale is None else np.asarray(scale, dtype=float)
+    D = np.empty((f0.size, x.size))
+    E = np.empty_like(D)
+    steps = np.empty(x.size)
+    for j in range(x.size):
+        cols = []
+        for r in ladder:
+            h = r * scale[j]
+            up, down = x.copy(), x.copy()
+            up[j] += h
+            down[j] -= h
+            with np.errstate(invalid="ignore", over="ignore"):
+                cols.append((np.asarray(f(up)) - np.asarray(f(down))) / (2 * h))
+        cols = np.array(cols)
+        diff = np.abs(cols[:-1] - cols[1:])
+        with np.errstate(invalid="ignore"):
+            size = np.where(np.isfinite(diff).all(axis=1), diff.max(axis=1), np.inf)
+        k = int(np.argmin(size))
+        h = ladder[k + 1] * scale[j]
+        D[:, j] = (4 * cols[k + 1] - cols[k]) / 3
+        E[:, j] = diff[k] / 3 + EPS * (np.abs(f0) + 1e-300) / h
+        steps[j] = h
+    return D, E, steps
+
+
+# ---------------------------------------------------------------------------------------------
+# the closed loop at a point, with the input held or not
+
+class _Held:
+    """f(t, y, u) with the input u held (the controllers do not run): the kernel's zero step
+    with ``hold = -1`` (the same compiled entry point as integrate.evaluate)."""
+
+    def __init__(self, p):
+        ev = integrate._Evaluator(p, log=False)
+        self.ev = ev
+        self.closed_args = ev.args
+        a = list(ev.args)
+        a[4] = -1
+        self.held_args = tuple(a)
+
+    def closed(self, t, y):
+        """(dy/dt, u) of the closed loop at (t, y)."""
+        w = self.ev.w
+        w.y[:] = y
+        w.status[:] = 0.0
+        self.ev.T[:] = t
+        self.ev.call(w.y, t, *self.closed_args[2:])
+        return w.K[0].copy(), w.u.copy()
+
+    def held(self, t, y, u):
+        """dy/dt of the plant at (t, y) with input u (plant inputs and controller rates)."""
+        w = self.ev.w
+        w.y[:] = y
+        w.u[:] = u
+        w.status[:] = 0.0
+        self.ev.T[:] = t
+        self.ev.call(w.y, t, *self.held_args[2:])
+        return w.K[0].copy()
+
+
+# ---------------------------------------------------------------------------------------------
+# structure: cyclic and constraint directions
+
+def _positions(layout):
+    """Per axis c, the indices of the position-like states (agents' x[c] or q[c], x_c[c])."""
+    out = []
+    sl = layout.slices()
+    for c in range(3):
+        idx = [layout.index("x_c")[c]]
+        name = "x" if "x" in sl else "q"
+        idx += [layout.index(name, i)[c] for i in range(layout.n)]
+        out.append(np.array(sorted(idx)))
+    return out
+
+
+def _normals(layout, y):
+    """Directions off the constraint manifolds at y: R_i S (S symmetric), q_c."""
+    sl = layout.slices()
+    cols = []
+    if "R" in sl:
+        for i in range(layout.n):
+            idx = layout.index("R", i)
+            R = y[idx].reshape(3, 3)
+            for a in range(3):
+                for b in range(a, 3):
+                    S = np.zeros((3, 3))
+                    S[a, b] = S[b, a] = 1.0
+                    v = np.zeros(y.size)
+                    v[idx] = (R @ S).ravel()
+                    cols.append(v)
+    if "q_c" in sl:
+        idx = layout.index("q_c")
+        v = np.zeros(y.size)
+        v[idx] = y[idx]
+        cols.append(v)
+    return np.array(cols).T if cols else np.zeros((y.size, 0))
+
+
+def _orthonormal_complement(V, m):
+    if V.shape[1] == 0:
+        return np.eye(m)
+    U, s, _ = np.linalg.svd(V, full_matrices=True)
+    rank = int((s > 1e-12 * s.max()).sum())
+    return U[:, rank:]
+
+
+# ---------------------------------------------------------------------------------------------
+# results
+
+@dataclass
+class Mode:
+    """One eigenvalue (of a conjugate pair: the one with Im >= 0) of the reduced Jacobian."""
+
+    eigenvalue: complex
+    error: float                 # first-order bound of its error from the Jacobian's (1/s)
+    states: list                 # [(state label, share of |v|^2)], largest first, >= 5 %
+    neutral: bool = False        # |lambda| within its error of zero (a continuum of equilibria)
+
+    @property
+    def rate(self) -> float:
+        """Decay rate sigma = -Re lambda (1/s); negative: grows."""
+        return -self.eigenvalue.real
+
+    @property
+    def frequency(self) -> float:
+        """Damped frequency Im lambda / 2 pi (Hz)."""
+        return abs(self.eigenvalue.imag) / (2 * math.pi)
+
+    @property
+    def damping(self) -> float:
+        """Damping ratio zeta = -Re lambda / |lambda| (1 for a real decaying mode)."""
+        a = abs(self.eigenvalue)
+        return self.rate / a if a > 0 else float("nan")
+
+    @property
+    def time_constant(self) -> float:
+        """1 / sigma (s); inf for a neutral or growing mode."""
+        return 1.0 / self.rate if self.rate > 0 else float("inf")
+
+    def settling(self, fraction: float = 0.01) -> float:
+        """Time for this mode's envelope to fall to ``fraction`` of its start: ln(1/f)/sigma."""
+        return math.log(1.0 / fraction) * self.time_constant
+
+    def describe(self) -> str:
+        lam = self.eigenvalue
+        who = ", ".join(f"{name} {share:.0%}" for name, share in self.states[:4])
+        kind = "neutral" if self.neutral else (
+            f"tau {self.time_constant:.4g} s, zeta {self.damping:.3g}" if self.rate > 0
+            else "UNSTABLE")
+        osc = f" +/- {abs(lam.imag):.5g}j ({self.frequency:.4g} Hz)" if lam.imag else ""
+        return f"{lam.real:+.6g}{osc} 1/s: {kind}; {who}"
+
+
+@dataclass
+class Linearization:
+    """The closed loop of ``scenario`` linearized at (t, y)."""
+
+    scenario: Scenario
+    t: float
+    y: np.ndarray
+    J: np.ndarray                # full Jacobian d(dy/dt)/dy
+    J_error: np.ndarray          # elementwise error estimate of J
+    steps: np.ndarray            # the difference step used per state
+    labels: list
+    Q: np.ndarray                # orthonormal basis of the reduced space (columns)
+    removed: dict                # what was taken out: {"translation": axes, "constraints": n}
+    modes: list                  # Mode, Im >= 0, slowest first
+    residual: float              # max |relative-equilibrium residual| at (t, y)
+    B: np.ndarray | None = None  # d(dy/dt)/du, plant inputs held (columns: input_labels)
+    K: np.ndarray | None = None  # du/dy: the controllers' gain at (t, y), all of u
+    A_open: np.ndarray | None = None   # d(dy/dt)/dy with u held
+    input_labels: list = field(default_factory=list)
+
+    @property
+    def J_reduced(self) -> np.ndarray:
+        return self.Q.T @ self.J @ self.Q
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        """All eigenvalues of the reduced Jacobian (both members of each pair)."""
+        return np.linalg.eigvals(self.J_reduced)
+
+    @property
+    def decaying(self) -> list:
+        return [m for m in self.modes if not m.neutral]
+
+    @property
+    def neutral(self) -> list:
+        return [m for m in self.modes if m.neutral]
+
+    @property
+    def slowest(self) -> Mode | None:
+        """The mode with the largest real part that is not neutral."""
+        d = self.decaying
+        return d[0] if d else None
+
+    @property
+    def abscissa(self) -> float:
+        """Largest real part over the modes that are not neutral (1/s)."""
+        s = self.slowest
+        return -s.rate if s is not None else float("-inf")
+
+    @property
+    def stable(self) -> bool:
+        return self.abscissa < 0
+
+    def settling(self, fraction: float = 0.01) -> float:
+        """Predicted settling time of the slowest mode to ``fraction`` (1 %: 4.61 tau)."""
+        s = self.slowest
+        return s.settling(fraction) if s is not None else float("nan")
+
+    @property
+    def settling_1(self) -> float:
+        return self.settling(0.01)
+
+    @property
+    def settling_2(self) -> float:
+        return self.settling(0.02)
+
+    def summary(self, count: int = 8) -> str:
+        lines = [f"{self.scenario.name}: linearized at t = {self.t:g} s "
+                 f"(equilibrium residual {self.residual:.2g}); {self.Q.shape[1]} of "
+                 f"{self.y.size} states after removing translations along "
+                 f"{''.join(self.removed['translation']) or 'none'} and "
+                 f"{self.removed['constraints']} constraint directions"]
+        s = self.slowest
+        if s is not None:
+            lines.append(f"slowest mode {s.eigenvalue.real:+.6g} 1/s: settling 1 % "
+                         f"{self.settling_1:.4g} s, 2 % {self.settling_2:.4g} s")
+        lines += [f"  {m.describe()}" for m in self.modes[:count]]
+        if self.neutral:
+            lines.append(f"  ({len(self.neutral)} neutral modes: a continuum of equilibria)")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# equilibria
+
+def _residual_fn(p, layout, t, y_ref, positions):
+    """Relative-equilibrium residual: rates of the non-position states, position rates minus
+    the payload's, the constraints (R^T R = I, |q_c| = 1), and a gauge (x_c fixed)."""
+    xc = layout.index("x_c")
+    pos = np.concatenate(positions)
+    others = np.setdiff1d(np.arange(layout.size), pos)
+    sl = layout.slices()
+    R_idx = [layout.index("R", i) for i in range(layout.n)] if "R" in sl else []
+    q_idx = layout.index("q_c") if "q_c" in sl else None
+
+    def residual(y):
+        f = integrate.rhs(t, y, p)
+        parts = [f[others]]
+        for c, idx in enumerate(positions):
+            parts.append(f[idx] - f[xc[c]])
+        for idx in R_idx:
+            R = y[idx].reshape(3, 3)
+            parts.append((R.T @ R - np.eye(3))[np.triu_indices(3)])
+        if q_idx is not None:
+            parts.append([y[q_idx] @ y[q_idx] - 1.0])
+        parts.append(y[xc] - y_ref[xc])
+        return np.concatenate([np.ravel(x) for x in parts])
+
+    return residual
+
+
+def relative_residual(p, layout, t, y) -> float:
+    """max |rate| over the non-position states and |position rate - payload rate|."""
+    r = _residual_fn(p, layout, t, y, _positions(layout))(y)
+    return float(np.abs(r).max())
+
+
+def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-9, p=None):
+    """A relative equilibrium of ``sc`` (module docstring) near ``guess`` (default: the state
+    at the end of a run to ``simulation.t_final``), at time ``t`` (default t_final, where the
+    references' ramps are over), by a Levenberg-Marquardt root solve of the residual
+    (:func:`relative_residual`). Returns (t, y, residual); raises NotAnEquilibrium when the
+    residual stays above ``tol`` (scaled by the size of the rates)."""
+    from scipy.optimize import least_squares
+
+    layout = state_layout(sc)
+    if p is None:
+        p, y0 = build(sc)
+    t = sc.simulation.t_final if t is None else float(t)
+    if guess is None:
+        from .simulate import simulate
+
+        traj = simulate(sc)
+        guess = traj.states[-1]
+        if not traj.ok:
+            raise NotAnEquilibrium(f"{sc.name}: the run to steady state failed at "
+                                   f"t = {traj.t[-1]:.4g} s ({traj.meta['status']['reason']})")
+    guess = np.asarray(guess, dtype=float)
+    res = _residual_fn(p, layout, t, guess, _positions(layout))
+    r0 = res(guess)
+    if not np.all(np.isfinite(r0)):
+        raise NotAnEquilibrium(f"{sc.name}: the closed loop is not finite at the guess")
+    sol = least_squares(res, guess, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                        x_scale=np.maximum(1.0, np.abs(guess)), max_nfev=200 * guess.size)
+    y = sol.x
+    r = float(np.abs(res(y)).max())
+    scale = max(1.0, float(np.abs(integrate.rhs(t, y, p)).max()))
+    if not r <= tol * scale:
+        raise NotAnEquilibrium(f"{sc.name}: no relative equilibrium near the guess "
+                               f"(residual {r:.3g} after the root solve)")
+    return t, y, r
+
+
+# ---------------------------------------------------------------------------------------------
+# linearize
+
+def _share(v, labels, threshold=0.05):
+    w = np.abs(v) ** 2
+    w = w / w.sum() if w.sum() > 0 else w
+    order = np.argsort(-w)
+    return [(labels[k], float(w[k])) for k in order if w[k] >= threshold][:8]
+
+
+def linearize(sc: Scenario, at="steady", inputs: bool = True, tol: float = 1e-9) -> Linearization:
+    """The closed loop of ``sc`` linearized at ``at``:
+
+    - ``"steady"`` (default): a relative equilibrium, from the end of a run to
+      ``simulation.t_final`` polished by a root solve (:func:`equilibrium`); NotAnEquilibrium
+      if there is none near it;
+    - ``"equilibrium"``: the same root solve started from the initial state (no run);
+    - a number t: the state at time t along the run (no equilibrium needed);
+    - ``(t, y)``: that point.
+
+    With ``inputs`` also the input matrix B = d(dy/dt)/du of the plant inputs with the input
+    held (state.INPUT_BLOCKS; the held-input split of integrate.step), the controllers' gain
+    K = du/dy and the open-loop A = d(dy/dt)/dy|u, so that J = A + B_all K.
+    """
+    p, y0 = build(sc)
+    layout = state_layout(sc)
+    if isinstance(at, str):
+        if at == "steady":
+            t, y, _ = equilibrium(sc, p=p, tol=tol)
+        elif at == "equilibrium":
+            t, y, _ = equilibrium(sc, guess=y0, p=p, tol=tol)
+        else:
+            raise ValueError(f"at: 'steady', 'equilibrium', a time or (t, y), not '{at}'")
+    elif isinstance(at, tuple):
+        t, y = float(at[0]), np.asarray(at[1], dtype=float)
+    else:
+        from .loading import variant
+        from .simulate import simulate
+
+        t = float(at)
+        sim = sc.simulation
+        traj = simulate(variant(sc, {"simulation.t_final": t}))
+        if not traj.ok:
+            raise ValueError(f"{sc.name}: the run failed at t = {traj.t[-1]:.4g} s, "
+                             f"before {t:g} s")
+        t, y = float(traj.t[-1]), traj.states[-1].copy()
+        del sim
+    return _linearize_at(sc, p, layout, t, y, inputs)
+
+
+def _linearize_at(sc, p, layout, t, y, inputs=True) -> Linearization:
+    labels = layout.labels()
+    J, E, steps = derivative(lambda z: integrate.rhs(t, z, p), y)
+    if not np.all(np.isfinite(J)):
+        raise ValueError(f"{sc.name}: the closed loop is not differentiable at t = {t:g} s "
+                         "(non-finite rates)")
+    m = y.size
+    # cyclic translations: removed where J w = 0 to within the differences' error
+    W, axes = [], []
+    for c, idx in enumerate(_positions(layout)):
+        w = np.zeros(m)
+        w[idx] = 1.0 / math.sqrt(idx.size)
+        if np.linalg.norm(J @ w) <= 10 * np.linalg.norm(E @ np.abs(w)) + 1e-12 * np.abs(J).max():
+            W.append(w)
+            axes.append("xyz"[c])
+    N = _normals(layout, y)
+    V = np.column_stack([N] + ([np.array(W).T] if W else []))
+    Q = _orthonormal_complement(V, m)
+    Jr = Q.T @ J @ Q
+    Er = np.linalg.norm(E)        # ||Q^T E Q||_2 <= ||E||_F
+
+    from scipy.linalg import eig
+
+    lam, VL, VR = eig(Jr, left=True, right=True)
+    modes = []
+    for k in range(lam.size):
+        if lam[k].imag < 0:
+            continue
+        u, v = VL[:, k], VR[:, k]
+        cond = np.linalg.norm(u) * np.linalg.norm(v) / max(abs(np.vdot(u, v)), 1e-300)
+        err = float(cond * Er)
+        modes.append(Mode(complex(lam[k]), err, _share(Q @ v, labels),
+                          neutral=abs(lam[k]) <= max(err, 1e-9 * max(1.0, np.abs(lam).max()))))
+    modes.sort(key=lambda md: -md.eigenvalue.real)
+    # order: decaying modes slowest first, neutral ones at the end
+    modes = [md for md in modes if not md.neutral] + [md for md in modes if md.neutral]
+    residual = relative_residual(p, layout, t, y)
+    lin = Linearization(sc, t, y, J, E, steps, labels, Q,
+                        {"translation": axes, "constraints": N.shape[1]}, modes, residual)
+    if inputs:
+        _inputs(lin, p, layout, t, y)
+    return lin
+
+
+def _inputs(lin, p, layout, t, y):
+    """B, K and the open-loop A with the held-input split."""
+    f = _Held(p)
+    _, u0 = f.closed(t, y)
+    nplant = p.n * p.core.nu
+    A, _, _ = derivative(lambda z: f.held(t, z, u0), y)
+    B_all, _, _ = derivative(lambda w: f.held(t, y, w), u0)
+    K, _, _ = derivative(lambda z: f.closed(t, z)[1], y)
+    lin.A_open, lin.B, lin.K = A, B_all[:, :nplant], K
+    lin._B_all = B_all
+    lin.input_labels = [f"agent {i + 1} {b.name}" + (f"[{j}]" if b.size > 1 else "")
+                        for i in range(p.n) for b in layout.inputs for j in range(b.size)]
+
+
+# ---------------------------------------------------------------------------------------------
+# settling time measured on a run
+
+def measured_settling(t, x, fraction=0.01, final=None):
+    """Last time |x - x_final| exceeds ``fraction`` of its largest value (x: (K,) or (K, ...),
+    max over the rest), x_final the last sample unless given."""
+    x = np.asarray(x, dtype=float).reshape(len(t), -1)
+    final = x[-1] if final is None else np.asarray(final, dtype=float).ravel()
+    dev = np.abs(x - final).max(axis=1)
+    band = fraction * dev.max()
+    out = np.nonzero(dev > band)[0]
+    if out.size == 0:
+        return float(t[0])
+    if out[-1] == len(t) - 1:
+        return float("inf")
+    # interpolate the crossing in log: dev decays exponentially near it
+    k = out[-1]
+    a, b = dev[k], dev[k + 1]
+    if b > 0 and a > b:
+        s = math.log(a / band) / math.log(a / b)
+        return float(t[k] + s * (t[k + 1] - t[k]))
+    return float(t[k + 1])
