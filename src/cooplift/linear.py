@@ -340,8 +340,8 @@ def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-9, p=None):
         traj = simulate(sc)
         guess = traj.states[-1]
         if not traj.ok:
-            raise NotAnEquilibrium(f"{sc.name}: the run to steady state failed at "
-                                   f"t = {traj.t[-1]:.4g} s ({traj.meta['status']['reason']})")
+            raise NotAnEquilibrium(f"{sc.name}: the run to steady state failed: "
+                                   f"{traj.meta['status']['message']}")
     guess = np.asarray(guess, dtype=float)
     res = _residual_fn(p, layout, t, guess, _positions(layout))
     r0 = res(guess)
