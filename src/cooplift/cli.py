@@ -216,3 +216,44 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
               f"{wall:.1f} s -> {out_dir / 'runs.parquet'}", markup=False, highlight=False)
     if not ok.all():
         _fail(f"{int((~ok).sum())} runs failed; see status_message in runs.parquet", 1)
+
+
+@app.command()
+def stability(scenario: str = typer.Argument(..., help="built-in name (see `list`) or TOML file"),
+              param: str = typer.Option(..., "--param", help="parameter path, e.g. "
+                                        "control.payload_attitude.k_Omega"),
+              range_: str = typer.Option(..., "--range", help="LO:HI"),
+              param2: Optional[str] = typer.Option(None, "--param2", help="second parameter"),
+              range2: Optional[str] = typer.Option(None, "--range2", help="LO:HI"),
+              points: int = typer.Option(21, "--points", help="grid points per parameter"),
+              out_dir: Path = typer.Option(..., "--out", help="directory for the results")):
+    """Scan the largest real part of the linearized closed loop's eigenvalues over one or two
+    parameters; find the boundaries by bisection; write stability.json and stability.png.
+
+    Exit code 0 on success, 2 for bad input (nothing is written)."""
+    from .loading import load_scenario
+    from .schema import ScenarioError
+    from .stability import StabilityError, parse_range, stability_region
+
+    try:
+        sc = load_scenario(scenario)
+        lo, hi = parse_range(range_, "--range")
+        lo2 = hi2 = None
+        if (param2 is None) != (range2 is None):
+            raise StabilityError("--param2 and --range2 go together")
+        if range2 is not None:
+            lo2, hi2 = parse_range(range2, "--range2")
+        if points < 3:
+            raise StabilityError(f"--points {points}: at least 3")
+        region = stability_region(sc, param, lo, hi, param2, lo2, hi2, points=points)
+    except (ScenarioError, StabilityError) as e:
+        _fail(str(e).splitlines()[0])
+    region.write(out_dir)
+    if param2 is None:
+        spans = ", ".join(f"[{a:.6g}, {b:.6g}]" for a, b in region.intervals) or "none"
+        out.print(f"{sc.name}: {param} stable on {spans}; boundaries "
+                  f"{', '.join(f'{b:.6g}' for b in region.boundaries) or 'none'} -> {out_dir}",
+                  markup=False, highlight=False)
+    else:
+        out.print(f"{sc.name}: {len(region.boundaries)} boundary points over {param} x "
+                  f"{param2} -> {out_dir}", markup=False, highlight=False)

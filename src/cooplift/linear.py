@@ -322,7 +322,7 @@ def relative_residual(p, layout, t, y) -> float:
     return float(np.abs(r).max())
 
 
-def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-9, p=None):
+def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-6, p=None):
     """A relative equilibrium of ``sc`` (module docstring) near ``guess`` (default: the state
     at the end of a run to ``simulation.t_final``), at time ``t`` (default t_final, where the
     references' ramps are over), by a Levenberg-Marquardt root solve of the residual
@@ -351,6 +351,17 @@ def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-9, p=None):
                         x_scale=np.maximum(1.0, np.abs(guess)), max_nfev=200 * guess.size)
     y = sol.x
     r = float(np.abs(res(y)).max())
+    for _ in range(8):   # Gauss-Newton on central differences: LM's forward ones stall early
+        if r <= 1e-3 * tol:
+            break
+        h = 1e-7 * np.maximum(1.0, np.abs(y))
+        Jres = np.column_stack([(res(y + h[j] * e) - res(y - h[j] * e)) / (2 * h[j])
+                                for j, e in enumerate(np.eye(y.size))])
+        y_new = y - np.linalg.lstsq(Jres, res(y), rcond=1e-12)[0]
+        r_new = float(np.abs(res(y_new)).max())
+        if not r_new < r:
+            break
+        y, r = y_new, r_new
     scale = max(1.0, float(np.abs(integrate.rhs(t, y, p)).max()))
     if not r <= tol * scale:
         raise NotAnEquilibrium(f"{sc.name}: no relative equilibrium near the guess "
@@ -368,7 +379,7 @@ def _share(v, labels, threshold=0.05):
     return [(labels[k], float(w[k])) for k in order if w[k] >= threshold][:8]
 
 
-def linearize(sc: Scenario, at="steady", inputs: bool = True, tol: float = 1e-9) -> Linearization:
+def linearize(sc: Scenario, at="steady", inputs: bool = True, tol: float = 1e-6) -> Linearization:
     """The closed loop of ``sc`` linearized at ``at``:
 
     - ``"steady"`` (default): a relative equilibrium, from the end of a run to
@@ -415,12 +426,15 @@ def _linearize_at(sc, p, layout, t, y, inputs=True) -> Linearization:
         raise ValueError(f"{sc.name}: the closed loop is not differentiable at t = {t:g} s "
                          "(non-finite rates)")
     m = y.size
-    # cyclic translations: removed where J w = 0 to within the differences' error
+    # cyclic translations: removed where J w = 0 to within the differences' accuracy
     W, axes = [], []
     for c, idx in enumerate(_positions(layout)):
         w = np.zeros(m)
         w[idx] = 1.0 / math.sqrt(idx.size)
-        if np.linalg.norm(J @ w) <= 10 * np.linalg.norm(E @ np.abs(w)) + 1e-12 * np.abs(J).max():
+        # row by row: the sum cancels to the differences' relative accuracy (entries of a
+        # stiff loop reach 1e5 while they sum to zero)
+        if np.all(np.abs(J @ w) <= 1e-6 * (np.abs(J) @ np.abs(w)) + 10 * (E @ np.abs(w))
+                  + 1e-12 * np.abs(J).max()):
             W.append(w)
             axes.append("xyz"[c])
     N = _normals(layout, y)
@@ -488,3 +502,33 @@ def measured_settling(t, x, fraction=0.01, final=None):
         s = math.log(a / band) / math.log(a / b)
         return float(t[k] + s * (t[k + 1] - t[k]))
     return float(t[k + 1])
+
+
+def perturbed_run(lin: Linearization, duration: float, amplitude: float = 1e-4,
+                  mode: Mode | None = None, direction=None):
+    """Run the closed loop from the linearization's point with its state moved along
+    ``mode``'s eigenvector (default the slowest; real part, scaled to ``amplitude`` in the
+    reduced coordinates), by the scenario's fixed-step kernel. Returns (t, d): d the norm of
+    the reduced coordinates Q^T (y - y_eq) of the deviation (translations and constraint
+    directions left out), NaN after a failure. Confirms a mode's growth or decay.
+    ``direction``: a vector of the reduced coordinates instead of a mode."""
+    sc = lin.scenario
+    p, _ = build(sc)
+    if direction is not None:
+        v = np.asarray(direction, dtype=float)
+    else:
+        mode = mode or lin.slowest
+        lam, V = np.linalg.eig(lin.J_reduced)
+        k = int(np.argmin(np.abs(lam - mode.eigenvalue)))
+        v = np.real(V[:, k]) if np.linalg.norm(np.real(V[:, k])) > 1e-3 else np.imag(V[:, k])
+    dq = amplitude * v / np.linalg.norm(v)
+    y0 = lin.y + lin.Q @ dq
+    method = sc.simulation.method if sc.simulation.method in integrate.TABLEAUX else "rk8"
+    dt = sc.simulation.dt
+    stride = max(1, int(round(0.05 / dt)))
+    n_out = int(duration / (stride * dt)) + 1
+    T, Y, _, rows, _ = integrate.fixed_step(y0, lin.t, dt, n_out, stride, p,
+                                            integrate.TABLEAUX[method], log=False)
+    d = np.full(n_out, np.nan)
+    d[:rows] = np.linalg.norm((Y[:rows] - lin.y) @ lin.Q, axis=1)
+    return T[:rows] if rows == n_out else np.linspace(lin.t, lin.t + duration, n_out), d
