@@ -17,6 +17,9 @@ from .loading import builtin_names, from_dict, load_scenario, variant  # noqa: E
 from .schema import Scenario, ScenarioError  # noqa: E402
 from .simulate import SimulationFailed, simulate  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
+from .linear import linearize  # noqa: E402
+from .stability import stability_region  # noqa: E402
 
 __all__ = ["Scenario", "ScenarioError", "SimulationFailed", "Trajectory", "builtin_names",
-           "from_dict", "load_scenario", "simulate", "variant", "__version__"]
+           "from_dict", "linearize", "load_scenario", "simulate", "stability_region", "variant",
+           "__version__"]

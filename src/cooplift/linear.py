@@ -366,6 +366,10 @@ def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-6, p=None):
     if not r <= tol * scale:
         raise NotAnEquilibrium(f"{sc.name}: no relative equilibrium near the guess "
                                f"(residual {r:.3g} after the root solve)")
+    later = _residual_fn(p, layout, t + 1.0, y, _positions(layout))(y)
+    if not float(np.abs(later).max()) <= tol * scale:
+        raise NotAnEquilibrium(f"{sc.name}: the closed loop depends on time at t = {t:g} s "
+                               "(a reference still changes): no equilibrium")
     return t, y, r
 
 
@@ -532,3 +536,61 @@ def perturbed_run(lin: Linearization, duration: float, amplitude: float = 1e-4,
     d = np.full(n_out, np.nan)
     d[:rows] = np.linalg.norm((Y[:rows] - lin.y) @ lin.Q, axis=1)
     return T[:rows] if rows == n_out else np.linspace(lin.t, lin.t + duration, n_out), d
+
+
+def convergence(sc: Scenario, traj) -> dict:
+    """The slowest mode's predicted convergence beside the run's (``cooplift reproduce``).
+
+    Predicted: the slowest mode at the relative equilibrium near the run's end, its time
+    constant and 1 % settling time. Measured: the decay rate of the run's distance d(t) =
+    |Q^T (y(t) - y_eq)| to that equilibrium (reduced coordinates), fitted to log d over the
+    last part of its decay (d from 10 % of its peak down to 1e-9 of it, the last half of
+    that span), and the time d stays below 1 % of its peak. Where the two time constants
+    differ by more than 10 %, ``note`` says why."""
+    out = {"predicted_tau_s": None, "measured_tau_s": None, "note": ""}
+    if not traj.ok:
+        out["note"] = "the run failed: no equilibrium to linearize about"
+        return out
+    try:
+        t_eq, y_eq, _ = equilibrium(sc, guess=traj.states[-1], t=float(traj.t[-1]))
+        lin = _linearize_at(sc, build(sc)[0], state_layout(sc), t_eq, y_eq, inputs=False)
+    except (NotAnEquilibrium, ValueError) as e:
+        out["note"] = f"no linearization: {str(e).splitlines()[0]}"
+        return out
+    s = lin.slowest
+    if s is None:
+        out["note"] = "every mode is neutral"
+        return out
+    out.update(mode=s.describe(), eigenvalue=[s.eigenvalue.real, s.eigenvalue.imag],
+               predicted_tau_s=s.time_constant, predicted_settling_1_s=s.settling(0.01),
+               neutral_modes=len(lin.neutral))
+    d = np.linalg.norm((traj.states - y_eq) @ lin.Q, axis=1)
+    t = traj.t
+    peak = int(np.argmax(d))
+    after = np.arange(peak, d.size)
+    lo = np.nonzero(d[after] <= 0.1 * d[peak])[0]
+    if lo.size == 0 or s.rate <= 0:
+        out["note"] = "the run does not decay to 10 % of its peak distance to the equilibrium"
+        return out
+    a = after[lo[0]]
+    low = a + int(np.argmin(d[a:]))          # the fit ends before the rounding floor
+    keep = np.nonzero(d[a:low + 1] > max(30 * d[low], 1e-9 * d[peak]))[0]
+    b = a + (keep[-1] + 1 if keep.size else 0)
+    a = (a + b) // 2
+    out["measured_settling_1_s"] = measured_settling(t, d, 0.01, final=0.0) - float(t[0])
+    if b - a < 5:
+        out["note"] = "too few samples in the decay to fit a rate"
+        return out
+    rate = -np.polyfit(t[a:b], np.log(d[a:b]), 1)[0]
+    out["measured_tau_s"] = float(1.0 / rate) if rate > 0 else float("inf")
+    out["fit_window_s"] = [float(t[a]), float(t[b - 1])]
+    ratio = out["measured_tau_s"] / s.time_constant
+    out["ratio"] = float(ratio)
+    if abs(ratio - 1) > 0.1:
+        if ratio < 0.9:
+            out["note"] = ("faster than the slowest mode: the run hardly excites it (its "
+                           "decay is that of faster modes) or stops before it dominates")
+        else:
+            out["note"] = ("slower than the slowest mode: the run is not yet in the linear "
+                           "regime over the fit (nonlinear or forced by the references)")
+    return out

@@ -55,6 +55,7 @@ def write_report(results, out_dir: Path, extra_figures=()) -> dict:
                      f"{c['fail']}</td><td>{s['timing']['simulated_s']:.1f} s</td>"
                      f"<td>{wall:.1f} s</td></tr>")
     parts.append("</table>")
+    parts.append(_convergence_table(results))
     if extra_figures:
         parts.append("<h2>Chapter 2: rotations</h2><div class=figs>"
                      + "".join(_img(Path(p), Path(p).stem) for p in extra_figures) + "</div>")
@@ -88,3 +89,29 @@ def write_report(results, out_dir: Path, extra_figures=()) -> dict:
     with atomic_path(out_dir / "report.html") as tmp:
         tmp.write_text(page)
     return counts
+
+
+def _convergence_table(results) -> str:
+    """The slowest mode's predicted time constant beside the one fitted to the run
+    (linear.convergence; docs/linear-analysis.md), with the reason where they differ."""
+    fmt = lambda x: "-" if x is None else f"{x:.4g}"   # noqa: E731
+    rows = []
+    for sc, s, _ in results:
+        c = s.get("linear")
+        if c is None:
+            continue
+        rows.append(f"<tr><td>{html.escape(sc.name)}</td><td>{html.escape(c.get('mode', '-'))}"
+                    f"</td><td>{fmt(c.get('predicted_tau_s'))}</td>"
+                    f"<td>{fmt(c.get('measured_tau_s'))}</td>"
+                    f"<td>{fmt(c.get('predicted_settling_1_s'))}</td>"
+                    f"<td>{fmt(c.get('measured_settling_1_s'))}</td>"
+                    f"<td>{html.escape(c.get('note', ''))}</td></tr>")
+    if not rows:
+        return ""
+    return ("<h2>Predicted against measured convergence</h2><p>Slowest mode of the closed "
+            "loop linearized at the equilibrium near each run's end; its time constant "
+            "beside the decay fitted to the run's distance to that equilibrium, and the 1 % "
+            "settling times (predicted: ln 100 tau; measured: of that distance).</p><table>"
+            "<tr><th>experiment</th><th>slowest mode</th><th>tau predicted (s)</th>"
+            "<th>tau measured (s)</th><th>1 % predicted (s)</th><th>1 % measured (s)</th>"
+            "<th>where they differ by more than 10 %</th></tr>" + "".join(rows) + "</table>")

@@ -56,10 +56,12 @@ def write_json(path: Path, data) -> None:
 
 def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
                progress: Optional[Callable[[float], None]] = None,
-               on_compile: Optional[Callable[[], None]] = None) -> dict:
+               on_compile: Optional[Callable[[], None]] = None, linear: bool = False) -> dict:
     """Simulate a scenario; write trajectory.npz, summary.json, its figures (and, with
     ``animate``, a GIF of each 3D snapshot figure) to ``out_dir``. Returns the summary.
-    ``progress`` and ``on_compile`` as for :func:`simulate.simulate`."""
+    ``progress`` and ``on_compile`` as for :func:`simulate.simulate`; with ``linear`` the
+    summary also has the slowest mode's predicted convergence beside the run's
+    (linear.convergence)."""
     from .plot import FIGURES, save_figures  # noqa: PLC0415
     from .plot.animate import ANIMATED, save_animation  # noqa: PLC0415
     from .simulate import simulate  # noqa: PLC0415
@@ -68,6 +70,10 @@ def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
     out_dir.mkdir(parents=True, exist_ok=True)
     traj.save(out_dir / "trajectory.npz")
     summary = traj.summary()
+    if linear:
+        from .linear import convergence  # noqa: PLC0415
+
+        summary["linear"] = convergence(sc, traj)
     write_json(out_dir / "summary.json", summary)
     save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
     if animate:
@@ -87,7 +93,7 @@ def _experiment(name: str, out_dir: Path, formats, animate: bool, report=None) -
     t0 = time.perf_counter()
     tell = (lambda f: report((name, f))) if report else None
     summary = run_to_dir(load_scenario(PREFIX + name), out_dir / name, formats, animate, tell,
-                         (lambda: tell(COMPILING)) if tell else None)
+                         (lambda: tell(COMPILING)) if tell else None, linear=True)
     return Outcome(name, summary, time.perf_counter() - t0)
 
 
