@@ -73,7 +73,8 @@ def pd_torque(form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L):
 def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, f_d1, sat):
     """Agent i under the PD loop: thrust and desired angles of the command F (3.4)-(3.8),
     their exact rates from F' = -Gamma (x'' - v^d') + f^d' with x'' of the agent's model
-    (a filtered or zero desired-angle rate destabilizes the stiff contact modes), and the
+    (independent reimplementations found that a filtered or zero one destabilizes the stiff
+    contact modes; this code has no such option, docs/thesis-notes.md), and the
     torques (2.16), less the contact torque (5.14) when it is cancelled; into u_i = [T, tau].
     ``F_raw`` is the command before the actuator limits, ``F`` after."""
     A, b, o, k, tb = core.agent, i * core.na, i * NS_AGENT, i * core.nu, core.n * NS_AGENT
