@@ -81,7 +81,7 @@ def link_runs():
 
 def test_connected_link_drop_slows_but_keeps_the_consensus(link_runs):
     """Three manipulators, triangle graph, link 1-2 drops at 1 s: no warning (the path 1-3-2
-    is left), every estimate within 1e-5 kg of M_c / 3 at 20 s (measured 2.5e-7); the drop
+    is left), every estimate within 1e-5 kg of M_c / 3 at 20 s (measured 2.4e-7); the drop
     slows the agreement (spread at 10 s: 6.7e-5 kg against 8.8e-8 kg intact); without the
     consensus term the estimates stay apart (spread 0.126 kg)."""
     sc = cl.load_scenario("robustness/manipulator-link-drop")

@@ -8,7 +8,14 @@ Columns: where the run stops (if it does), the time after which |q_v^e| stays be
 max |q_v^e| and max |x_c' - v^d| over 40-60 s, max |f_i' estimate - f_i'| over 10-60 s
 (worst seed and agent). About 10 s once compiled. Then 5.5.3-b-stable with Levant's f_i'
 (noiseless): where it stops at its 2.5 ms step, and |q_v^e| at 0.1 ms against the exact f_i'.
+
+``--rates`` prints only the rate magnitudes of docs/robustness.md behind those rows (rates()):
+L = 30 (noiseless) before it stops; 5.5.3-b-stable's |f_i'|, |f_i''| and the chattering of the
+estimate at L = 3e4 and 2.5 ms; and the start of the differentiator, z0 = f_i(0) measured
+(assembly._start_differentiator) against z0 = 0.
 """
+
+from unittest import mock
 
 import matplotlib
 
@@ -17,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import cooplift as cl  # noqa: E402
+from cooplift import assembly  # noqa: E402
 
 BASE = cl.load_scenario("robustness/attitude-levant")
 NOISE = (0.0, 1e-4, 1e-3, 1e-2)      # N per component, 200 Hz
@@ -103,7 +111,64 @@ def b_stable():
         print(f"   0.1 ms, {label}: {'completes' if r.ok else 'stops'}, max |q_v^e| 9-12 s {q.max():.1e}")
 
 
+def _norms(r, name):
+    """|signal| per row and agent, max over agents."""
+    return np.linalg.norm(r[name], axis=-1).max(axis=1)
+
+
+def _accel(r):
+    """max_i |f_i''| per row, by central differences of the logged exact f_i'."""
+    return np.linalg.norm(np.gradient(r["f_rate"], r.t, axis=0), axis=-1).max(axis=1)
+
+
+def rates():
+    """The magnitudes behind the L = 30 and 5.5.3-b-stable rows and the differentiator's start."""
+    ex = case(None, 0.0)   # the true rates of the noiseless run, exact f_i' fed back
+    a = _accel(ex)
+    print("\nattitude-levant, exact f_i', no noise: max |f_i'| / |f_i''| 0-1 s "
+          f"{_norms(ex, 'f_rate')[ex.t < 1].max():.1f} N/s / {a[ex.t < 1].max():.0f} N/s^2, 1-3.4 s "
+          f"{_norms(ex, 'f_rate')[(ex.t >= 1) & (ex.t < 3.4)].max():.1f} / "
+          f"{a[(ex.t >= 1) & (ex.t < 3.4)].max():.0f}, after 10 s {a[ex.t >= 10].max():.1f} N/s^2")
+    r = case(30.0, 0.0)
+    err = np.linalg.norm(r["f_rate_est"] - r["f_rate"], axis=-1).max(axis=1)
+    true = _norms(r, "f_rate")
+    print(f"attitude-levant, L = 30, no noise: stops at {r.meta['status']['time']:.2f} s"
+          f" ({r.meta['status']['message']}); max |f_i'| 0-1 s {true[r.t < 1].max():.1f} N/s;"
+          f" max f_i' error 0-1 s {err[r.t < 1].max():.1f}, 1-3 s {err[(r.t >= 1) & (r.t < 3)].max():.0f},"
+          f" to the stop {err.max():.0f} N/s (above 100 N/s from {r.t[np.argmax(err > 100.0)]:.2f} s)")
+    b = cl.variant(cl.load_scenario("thesis/5.5.3-b-stable"), {"simulation.output_dt": 0.0025})
+    diff = lambda L, use: {"sensing": {"differentiator": {"lipschitz": L, "use": use}}}
+    r = cl.simulate(cl.variant(b, diff(3e4, "exact")))   # the estimate logged, not fed back
+    err = np.linalg.norm(r["f_rate_est"] - r["f_rate"], axis=-1).max(axis=1)
+    print(f"5.5.3-b-stable, exact f_i', 2.5 ms: max |f_i'| {_norms(r, 'f_rate').max():.0f} N/s,"
+          f" max |f_i''| {_accel(r).max():.2g} N/s^2 (0-5 s), after 5 s {_accel(r)[r.t >= 5].max():.2g};"
+          f" Levant L = 3e4 not fed back: max f_i' error 1-5 s {err[(r.t >= 1) & (r.t < 5)].max():.0f}"
+          f" N/s, 5-30 s {err[r.t >= 5].max():.0f} N/s")
+    r = cl.simulate(cl.variant(b, diff(3e4, "levant")))
+    print("   fed back (use = levant), L = 3e4: "
+          + (f"stops at {r.meta['status']['time']:.2f} s" if not r.ok else "completes"))
+    for label, sigma in (("no noise", 0.0), ("1 mN (the scenario)", 1e-3)):
+        cells = []
+        for start in ("measured", "zero"):
+            if start == "zero":
+                with mock.patch.object(assembly, "_start_differentiator", lambda *a: None):
+                    r = case(300.0, sigma)
+            else:
+                r = case(300.0, sigma)
+            z0 = r.states[0, r.layout.index("z0", 0)]
+            err = np.linalg.norm(r["f_rate_est"] - r["f_rate"], axis=-1).max(axis=1)
+            cells.append(f"z0 = {start} (|z0_1(0)| {np.linalg.norm(z0):.2f} N): max f_i' error"
+                         f" 0-1 s {err[r.t < 1].max():.1f}, 0-5 s {err[r.t < 5].max():.1f} N/s,"
+                         f" {'completes' if r.ok else 'stops'}")
+        print(f"attitude-levant, L = 300, {label}:\n   " + "\n   ".join(cells))
+
+
 if __name__ == "__main__":
-    table()
-    b_stable()
-    figure()
+    import sys
+
+    if "--rates" in sys.argv:
+        rates()
+    else:
+        table()
+        b_stable()
+        figure()

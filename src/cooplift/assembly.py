@@ -253,7 +253,8 @@ def _preload(p: Params, y0: np.ndarray, layout: Layout) -> None:
 def _start_differentiator(p: Params, y0: np.ndarray, layout: Layout) -> None:
     """Start Levant's differentiator at the first force measurement, z0 = f_i(0) measured,
     with z1 = 0: from z0 = 0 it first has to slew across the newtons of the preload, which
-    doubles its start-up error in f_i' (robustness/attitude-levant: 38 against 18 N/s)."""
+    doubles its start-up error in f_i' (robustness/attitude-levant: 38 against 17-18 N/s,
+    tools/attitude_levant_figure.py --rates)."""
     S = _signal_row(p, y0)
     for i in range(p.n):
         y0[layout.index("z0", i)] = _agent_signal(S, i, "f_meas")
