@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
@@ -41,6 +42,19 @@ def _notice(bar, task, name=""):
 def _progress():
     return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
                     TimeElapsedColumn(), console=err, transient=True)
+
+
+QUIET = typer.Option(False, "--quiet", "-q", help="no progress display (for scripts)")
+
+
+@contextmanager
+def _status(what: str, quiet: bool = False):
+    """A spinner saying what is being done, at a terminal and unless ``quiet``."""
+    if quiet or not err.is_terminal:
+        yield
+        return
+    with err.status(what):
+        yield
 
 
 @app.command("list")
@@ -95,6 +109,38 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
               markup=False, highlight=False)
     if not summary["status"]["ok"]:
         _fail(summary["status"]["message"], 1)
+
+
+def _load_run(run_dir: Path):
+    """The trajectory of a run directory (written by ``run``), or a one-line error."""
+    from .trajectory import Trajectory
+
+    path = run_dir / "trajectory.npz"
+    if not path.is_file():
+        _fail(f"{run_dir}: no trajectory.npz (a directory written by `cooplift run`)")
+    return Trajectory.load(path)
+
+
+@app.command()
+def export(run_dir: Path = typer.Argument(..., help="a directory written by `cooplift run`"),
+           fmt: str = typer.Option(..., "--format", "-f",
+                                   help="mcap, parquet, netcdf, mat or csv"),
+           out_file: Optional[Path] = typer.Option(
+               None, "--out", help="file to write (default: RUN_DIR/trajectory.EXT)"),
+           quiet: bool = QUIET):
+    """Export a run's trajectory for other tools: MCAP (ROS 2 messages, for Foxglove and
+    ros2 bag), Parquet (pandas), NetCDF (xarray), MATLAB .mat or CSV; see docs/exports.md.
+
+    Exit code 0 on success, 2 for bad input (nothing is written)."""
+    from .export import FORMATS, export as write
+
+    if fmt not in FORMATS:
+        _fail(f"--format: unknown format '{fmt}'; formats: {', '.join(FORMATS)}")
+    traj = _load_run(run_dir)
+    path = out_file or run_dir / f"trajectory{FORMATS[fmt]}"
+    with _status(f"writing {path}", quiet):
+        write(traj, fmt, path)
+    out.print(f"{fmt}: {path}", markup=False, highlight=False)
 
 
 @app.command()

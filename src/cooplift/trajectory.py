@@ -102,6 +102,43 @@ class Trajectory:
             w.writerows(np.column_stack(cols).tolist())
         return path
 
+    # ------------------------------------------------------------------------- exports
+    def to_pandas(self, form: str = "wide"):
+        """The signals as a pandas DataFrame, ``wide`` (a column per component, ``f[2].y``)
+        or ``long`` (t, signal, agent, component, value, unit); units in ``df.attrs``
+        (export.py)."""
+        from .export import to_pandas  # noqa: PLC0415
+
+        return to_pandas(self, form)
+
+    def to_xarray(self):
+        """The signals as an xarray Dataset with dimensions time, agent, axis, their units,
+        and the scenario as an attribute (export.py)."""
+        from .export import to_xarray  # noqa: PLC0415
+
+        return to_xarray(self)
+
+    def export(self, path: str | Path, fmt: str | None = None) -> Path:
+        """Write the trajectory as mcap, parquet, netcdf, mat or csv (by default the format
+        named by the suffix of ``path``: .mcap, .parquet, .nc, .mat, .csv)."""
+        from .export import FORMATS, export  # noqa: PLC0415
+
+        path = Path(path)
+        if fmt is None:
+            fmt = next((f for f, ext in FORMATS.items() if ext == path.suffix), path.suffix)
+        return export(self, fmt, path)
+
+    def view(self, path: str | Path | None = None, **options) -> Path:
+        """Write the interactive 3D viewer (one offline HTML file, view.py) to ``path``
+        (default: a temporary file) and return its path."""
+        from .view import write_view  # noqa: PLC0415
+
+        if path is None:
+            import tempfile  # noqa: PLC0415
+
+            path = Path(tempfile.mkdtemp(prefix="cooplift-view-")) / "view.html"
+        return write_view(self, path, **options)
+
 
 def _label(shape, j):
     return ",".join(str(k) for k in np.unravel_index(j, shape))
