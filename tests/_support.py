@@ -1,7 +1,9 @@
 """Helpers shared by tests."""
 
+import shutil
 import subprocess
 import sys
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -21,6 +23,32 @@ def cooplift(*args, timeout=600, background=False, **kw):
                                 **kw)
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False,
                           **kw)
+
+
+CHROMEDRIVER = shutil.which("chromedriver")
+CHROMIUM = shutil.which("chromium")
+
+
+@contextmanager
+def chromium(width=1200, height=900):
+    """A Selenium driver of Debian's headless Chromium (scripts/setup-test.sh), with the
+    browser's console log kept (``driver.get_log("browser")``) and software WebGL (plotly's
+    3D scenes); quit on leaving."""
+    from selenium import webdriver  # noqa: PLC0415
+    from selenium.webdriver.chrome.service import Service  # noqa: PLC0415
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                 f"--window-size={width},{height}", "--use-angle=swiftshader",
+                 "--enable-unsafe-swiftshader"):
+        opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    try:
+        yield driver
+    finally:
+        driver.quit()
 
 
 def constant_setpoints(sc, v_d=(5.0, 0.0, 0.0)):

@@ -1,10 +1,9 @@
 """`cooplift reproduce`: the files, the claims table, and the report rendered in headless
 Chromium (Debian's chromium and chromium-driver, installed by scripts/setup-test.sh)."""
 
+import importlib
 import json
 import os
-import shutil
-import sys
 import time
 
 import pytest
@@ -12,12 +11,9 @@ import pytest
 from cooplift import reproduce as rp
 from cooplift.reproduce import experiments, select
 
-from _support import cooplift
+from _support import CHROMEDRIVER, CHROMIUM, chromium, cooplift
 
-simulate_module = sys.modules["cooplift.simulate"]
-
-CHROMEDRIVER = shutil.which("chromedriver")
-CHROMIUM = shutil.which("chromium")
+simulate_module = importlib.import_module("cooplift.simulate")
 
 
 @pytest.fixture(scope="module")
@@ -49,16 +45,7 @@ def test_reproduce_writes_figures_summary_claims_and_report(report_dir):
 @pytest.mark.skipif(not (CHROMEDRIVER and CHROMIUM) and os.environ.get("CI") != "true",
                     reason="chromium/chromedriver not installed (scripts/setup-test.sh)")
 def test_report_renders_in_headless_chromium_with_every_image_loaded(report_dir):
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                 "--window-size=1200,900"):
-        opts.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
-    try:
+    with chromium() as driver:
         driver.get((report_dir / "report.html").as_uri())
         images = driver.execute_script(
             "return Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
@@ -71,8 +58,10 @@ def test_report_renders_in_headless_chromium_with_every_image_loaded(report_dir)
         assert len(rows) == 11
         shot = report_dir / "report.png"
         assert driver.save_screenshot(str(shot)) and shot.stat().st_size > 10_000
-    finally:
-        driver.quit()
+        link = driver.find_element("css selector", "a.view")   # the experiment's 3D viewer
+        assert link.get_attribute("href").endswith("/3.2.2/view.html")
+    assert (report_dir / "3.2.2" / "view.html").stat().st_size > 100_000
+    assert (report_dir / "plotly.min.js").stat().st_size > 1_000_000
 
 
 def test_bad_arguments_exit_2_and_write_nothing(tmp_path):
@@ -116,7 +105,8 @@ def test_workers_report_progress_and_compiling_to_the_parent(tmp_path, monkeypat
                           on_progress=lambda name, f: seen.setdefault(name, []).append(f))
     assert [o.name for o in outcomes] == ["3.2.2", "4.1.3"]
     for name in ("3.2.2", "4.1.3"):
-        fractions = [f for f in seen[name] if f != rp.COMPILING]
+        fractions = [f for f in seen[name] if not isinstance(f, str) and f != rp.COMPILING]
+        assert any(isinstance(f, str) and "figures" in f for f in seen[name])   # the steps after
         assert fractions and fractions[-1] == 1.0 and fractions == sorted(fractions), name
 
 

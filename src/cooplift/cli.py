@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 import warnings
 from contextlib import contextmanager
@@ -10,16 +11,61 @@ from pathlib import Path
 from typing import Optional
 
 import typer
+import typer.core
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="markdown",
+
+
+def _plain(params):
+    """Flags without a type in the help (typer 0.2x writes ``<bool>`` after each)."""
+    for p in params:
+        if getattr(p, "is_flag", False) and p.metavar is None:
+            p.metavar = ""
+    return params
+
+
+class _Command(typer.core.TyperCommand):
+    """A command whose help has the usual form whatever typer's version: flags without a
+    type, required arguments as NAME in the usage line (typer 0.2x writes ``{name}``)."""
+
+    def get_params(self, ctx):
+        return _plain(super().get_params(ctx))
+
+    def collect_usage_pieces(self, ctx):
+        return [p.replace("{", "").replace("}", "").upper()
+                for p in super().collect_usage_pieces(ctx)]
+
+
+class _Group(typer.core.TyperGroup):
+    """The command group: its commands and subgroups get the help of :class:`_Command`."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        _adopt(self)
+
+    def get_params(self, ctx):
+        return _plain(super().get_params(ctx))
+
+
+def _adopt(group):
+    for cmd in group.commands.values():
+        if type(cmd) is typer.core.TyperCommand:
+            cmd.__class__ = _Command
+        elif type(cmd) is typer.core.TyperGroup:
+            cmd.__class__ = _Group
+            _adopt(cmd)
+
+
+app = typer.Typer(cls=_Group, no_args_is_help=True, rich_markup_mode="markdown",
+                  # --install-completion / --show-completion for bash, zsh, fish, PowerShell
                   help="Simulate and control teams of quadcopters that carry a payload together.")
 from .hardware.cli import arm_app  # noqa: E402
 
 app.add_typer(arm_app, name="arm", help="Talk to the arm's servo controller (thesis Ch. 7).")
-err = Console(stderr=True)
-out = Console()
+# soft_wrap: a line printed is one line, whatever the width (a pipe or file is 80 columns)
+err = Console(stderr=True, soft_wrap=True)
+out = Console(soft_wrap=True)
 
 
 def _fail(message: str, code: int = 2):
@@ -32,16 +78,18 @@ COMPILING = "compiling the simulation core (first run only)"
 
 def _notice(bar, task, name=""):
     """Say that the core compiles: in the progress bar at a terminal, else on a line of its
-    own (a captured or redirected stderr shows no live bar)."""
+    own (a captured or redirected stderr shows no live bar); nothing with --quiet."""
+    if bar.disable:
+        return
     if err.is_terminal:
         bar.update(task, info=COMPILING)
     else:
         err.print(f"{name}{': ' if name else ''}{COMPILING}", markup=False, highlight=False)
 
 
-def _progress():
+def _progress(quiet: bool = False):
     return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
-                    TimeElapsedColumn(), console=err, transient=True)
+                    TimeElapsedColumn(), console=err, transient=True, disable=quiet)
 
 
 QUIET = typer.Option(False, "--quiet", "-q", help="no progress display (for scripts)")
@@ -60,17 +108,30 @@ def _status(what: str, quiet: bool = False):
 @app.command("list")
 def list_scenarios():
     """List the built-in scenarios with their titles."""
-    from .loading import builtin_names, load_scenario
+    # the titles straight from the TOML files (each built-in has its own): no validation,
+    # so no pydantic or numpy to import, and the answer is immediate
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
 
-    for name in builtin_names():
-        out.print(f"{name:28s} {load_scenario(name).title}", markup=False, highlight=False)
+    root = Path(__file__).parent / "scenarios"
+    paths = sorted(root.rglob("*.toml"))
+    names = [p.relative_to(root).with_suffix("").as_posix() for p in paths]
+    width = max(map(len, names))
+    for name, path in zip(names, paths):
+        title = tomllib.loads(path.read_text()).get("title", "")
+        out.print(f"{name:{width}s}  {title}", markup=False, highlight=False)
 
 
 @app.command()
 def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or TOML file"),
-        out_dir: Path = typer.Option(..., "--out", help="directory for the results"),
+        out_dir: Optional[Path] = typer.Option(
+            None, "--out", help="directory for the results (default: runs/SCENARIO/)"),
         csv: bool = typer.Option(False, "--csv", help="also write trajectory.csv"),
-        pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF")):
+        pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF"),
+        view: bool = typer.Option(False, "--view", help="also write the 3D viewer view.html"),
+        quiet: bool = QUIET):
     """Run one scenario: writes trajectory.npz, summary.json and the scenario's figures.
 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
@@ -85,18 +146,21 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     except ScenarioError as e:
         _fail(str(e))
     warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
+    out_dir = out_dir or Path("runs") / sc.name
     try:
-        with _progress() as bar:
-            info = f"{sc.simulation.t_final:g} s simulated"
+        with _progress(quiet) as bar:
+            info = f"simulating {sc.simulation.t_final:g} s"
             task = bar.add_task(sc.name, total=1.0, info=info)
             summary = run_to_dir(
                 sc, out_dir, ("png", "pdf") if pdf else ("png",),
                 progress=lambda f: bar.update(task, completed=f, info=info),
-                on_compile=lambda: _notice(bar, task))
-        if csv:
-            from .trajectory import Trajectory
+                on_compile=lambda: _notice(bar, task),
+                phase=lambda what: bar.update(task, info=what), view=view)
+            if csv:
+                from .trajectory import Trajectory
 
-            Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
+                bar.update(task, info="writing trajectory.csv")
+                Trajectory.load(out_dir / "trajectory.npz").to_csv(out_dir / "trajectory.csv")
     except KeyboardInterrupt:   # each file is renamed into place only when complete
         _fail(f"interrupted; the files in {out_dir} are those written in full so far", 130)
     for w in summary["warnings"]:
@@ -109,6 +173,55 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
               markup=False, highlight=False)
     if not summary["status"]["ok"]:
         _fail(summary["status"]["message"], 1)
+
+
+@app.command()
+def show(scenario: str = typer.Argument(..., help="built-in name (see `list`) or TOML file")):
+    """Print a scenario as TOML after `extends` and with every default filled in.
+
+    Exit code 0, or 2 for a scenario that does not load."""
+    import tomli_w
+
+    from .loading import load_scenario
+    from .schema import ScenarioError
+
+    try:
+        sc = load_scenario(scenario)
+    except ScenarioError as e:
+        _fail(str(e))
+    out.print(f"# {scenario}: resolved (extends applied, defaults filled in)\n"
+              + tomli_w.dumps(_without_none(sc.model_dump(mode="json"))),
+              markup=False, highlight=False, end="")
+
+
+def _without_none(doc):
+    """``doc`` without its None values, which TOML cannot write (an absent key is None)."""
+    if isinstance(doc, dict):
+        return {k: _without_none(v) for k, v in doc.items() if v is not None}
+    if isinstance(doc, list):
+        return [_without_none(v) for v in doc]
+    return doc
+
+
+@app.command()
+def schema(out_file: Optional[Path] = typer.Option(
+        None, "--out", help="file to write (default: print it)")):
+    """Write the JSON Schema of scenario files, for an editor's completion and checking
+    (docs/scenarios.md)."""
+    import json
+
+    from .atomic import atomic_path
+    from .schema import Scenario
+
+    doc = {"$schema": "https://json-schema.org/draft/2020-12/schema",
+           **Scenario.model_json_schema()}
+    text = json.dumps(doc, indent=2) + "\n"
+    if out_file is None:
+        out.print(text, markup=False, highlight=False, end="")
+        return
+    with atomic_path(out_file) as tmp:
+        tmp.write_text(text)
+    err.print(f"JSON Schema of scenario files: {out_file}", markup=False, highlight=False)
 
 
 def _load_run(run_dir: Path):
@@ -144,6 +257,27 @@ def export(run_dir: Path = typer.Argument(..., help="a directory written by `coo
 
 
 @app.command()
+def view(run_dir: Path = typer.Argument(..., help="a directory written by `cooplift run`"),
+         out_file: Optional[Path] = typer.Option(
+             None, "--out", help="file to write (default: RUN_DIR/view.html)"),
+         camera: str = typer.Option("follow", help="follow the payload, or fixed"),
+         quiet: bool = QUIET):
+    """Write the interactive 3D viewer of a run: one HTML file that opens offline in a
+    browser, with a time slider, play and pause, and the main time plots beside.
+
+    Exit code 0 on success, 2 for bad input (nothing is written)."""
+    from .view import write_view
+
+    if camera not in ("follow", "fixed"):
+        _fail(f"--camera: 'follow' or 'fixed', got '{camera}'")
+    traj = _load_run(run_dir)
+    path = out_file or run_dir / "view.html"
+    with _status(f"writing {path}", quiet):
+        write_view(traj, path, camera)
+    out.print(f"viewer: {path}", markup=False, highlight=False)
+
+
+@app.command()
 def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="output directory"),
               only: Optional[str] = typer.Option(None, help="comma-separated experiments, "
                                                  "e.g. 4.2.5,5.5.3-b"),
@@ -151,7 +285,10 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
                                        help="experiments run at once (processes)"),
               pdf: bool = typer.Option(False, "--pdf", help="also write figures as PDF"),
               animate: bool = typer.Option(False, "--animate",
-                                           help="also write GIFs of the 3D snapshot figures")):
+                                           help="also write GIFs of the 3D snapshot figures"),
+              view: bool = typer.Option(True, "--view/--no-view",
+                                        help="write each experiment's 3D viewer (view.html)"),
+              quiet: bool = QUIET):
     """Run every thesis experiment: figures, summaries, claims.json and report.html.
 
     Exit code 0 when every claim passes or is a documented erratum, 1 when any fails (the
@@ -169,7 +306,7 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
     jobs = min(jobs, len(names))
     formats = ("png", "pdf") if pdf else ("png",)
     width = max(map(len, names))
-    with _progress() as bar:
+    with _progress(quiet) as bar:
         overall = bar.add_task(f"reproduce ({jobs} jobs)", total=len(names),
                                info=f"0/{len(names)} experiments")
         current, finished = {}, []
@@ -177,7 +314,9 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
         def progress(name, fraction):
             if name not in current:
                 current[name] = bar.add_task(f"  {name}", total=1.0, info="")
-            if fraction == rp.COMPILING:
+            if isinstance(fraction, str):   # a step after the simulation
+                bar.update(current[name], info=fraction)
+            elif fraction == rp.COMPILING:
                 _notice(bar, current[name], name)
             else:
                 bar.update(current[name], completed=fraction, info="")
@@ -196,8 +335,8 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
             bar.update(overall, advance=1, info=f"{len(finished)}/{len(names)} experiments")
 
         try:
-            outcomes = rp.run_all(names, out_dir, jobs, formats, animate, done, progress)
-            bar.update(overall, description="report")
+            outcomes = rp.run_all(names, out_dir, jobs, formats, animate, done, progress, view)
+            bar.update(overall, description="writing the report")
             counts = rp.finish(outcomes, out_dir, formats)
         except KeyboardInterrupt:   # files are renamed into place only when complete
             remove_partial(out_dir)
@@ -211,14 +350,16 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
 
 @app.command()
 def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/sweeps.md"),
-          out_dir: Path = typer.Option(..., "--out", help="directory for the results"),
+          out_dir: Optional[Path] = typer.Option(
+            None, "--out", help="directory for the results (default: runs/SCENARIO/)"),
           scheduler: Optional[str] = typer.Option(
               None, "--scheduler", help="Dask scheduler, e.g. tcp://host:8786 (default: run "
               "here on all cores)"),
           resume: bool = typer.Option(False, "--resume", help="continue a sweep in --out, "
                                       "skipping its finished batches"),
           batch_size: Optional[int] = typer.Option(None, "--batch-size",
-                                                   help="runs per batch (default: the spec's)")):
+                                                   help="runs per batch (default: the spec's)"),
+          quiet: bool = QUIET):
     """Run a parameter sweep or Monte Carlo study into runs.parquet, batches/ and plots/.
 
     Writes one Parquet row per run, one file per finished batch under batches/ and summary
@@ -240,7 +381,7 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
     start = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TextColumn("runs  {task.fields[rate]}"), TimeElapsedColumn(),
-                  TimeRemainingColumn(), console=err, transient=True) as bar:
+                  TimeRemainingColumn(), console=err, transient=True, disable=quiet) as bar:
         task = bar.add_task(plan.spec.name, total=plan.n_runs, rate="")
 
         def progress(done):
@@ -250,6 +391,7 @@ def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/swe
 
         try:
             table = run_sweep(plan, out_dir, scheduler, resume, progress)
+            bar.update(task, description=f"{plan.spec.name}: drawing the summary plots")
             save_summary_plots(table, plan, out_dir / "plots")
         except SweepError as e:
             _fail(str(e))

@@ -63,6 +63,9 @@ def write_report(results, out_dir: Path, extra_figures=()) -> dict:
         t = s["timing"]
         parts.append(f"<h2 id='{html.escape(sc.name)}'>{html.escape(sc.name)}: "
                      f"{html.escape(sc.title)}</h2><p>{html.escape(sc.description)}</p>")
+        if (exp_dir / "view.html").exists():
+            parts.append(f"<p><a class=view href='{html.escape(exp_dir.name)}/view.html'>"
+                         "3D viewer</a>: the run in 3D, with a time slider</p>")
         parts.append(f"<p>Status: {html.escape(s['status']['message'])}. "
                      f"{t['simulated_s']:.1f} s simulated in {t['wall_s']:.3f} s "
                      f"(compile/load {t['compile_s']:.2f} s, {t['steps']} steps); "

@@ -56,54 +56,79 @@ def write_json(path: Path, data) -> None:
 
 def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
                progress: Optional[Callable[[float], None]] = None,
-               on_compile: Optional[Callable[[], None]] = None) -> dict:
+               on_compile: Optional[Callable[[], None]] = None,
+               phase: Optional[Callable[[str], None]] = None, view: bool | str = False) -> dict:
     """Simulate a scenario; write trajectory.npz, summary.json, its figures (and, with
-    ``animate``, a GIF of each 3D snapshot figure) to ``out_dir``. Returns the summary.
-    ``progress`` and ``on_compile`` as for :func:`simulate.simulate`."""
+    ``animate``, a GIF of each 3D snapshot figure; with ``view``, the 3D viewer view.html)
+    to ``out_dir``. Returns the summary. ``progress`` and ``on_compile`` as for
+    :func:`simulate.simulate`; ``phase`` is told what is done after the simulation
+    ("drawing 6 figures", ...)."""
     from .plot import FIGURES, save_figures  # noqa: PLC0415
     from .plot.animate import ANIMATED, save_animation  # noqa: PLC0415
     from .simulate import simulate  # noqa: PLC0415
 
+    say = phase or (lambda what: None)
     traj = simulate(sc, progress=progress, on_compile=on_compile)
+    say("writing the trajectory")
     out_dir.mkdir(parents=True, exist_ok=True)
     traj.save(out_dir / "trajectory.npz")
     summary = traj.summary()
     write_json(out_dir / "summary.json", summary)
-    save_figures(traj, [f for f in sc.figures if f in FIGURES], out_dir, formats)
+    figures = [f for f in sc.figures if f in FIGURES]
+    say(f"drawing {len(figures)} figures")
+    save_figures(traj, figures, out_dir, formats)
     if animate:
-        for number in (f for f in sc.figures if f in ANIMATED):
+        numbers = [f for f in sc.figures if f in ANIMATED]
+        for k, number in enumerate(numbers):
+            say(f"animating {k + 1}/{len(numbers)}")
             save_animation(traj, out_dir / f"anim-{number}.gif")
+    if view:   # True: plotly's JavaScript inside; a path: the script the pages share
+        from .view import write_view  # noqa: PLC0415
+
+        say("writing the 3D viewer")
+        write_view(traj, out_dir / "view.html", include_plotlyjs=view)
     return summary
 
 
 COMPILING = -1.0   # the progress "fraction" that says: compiling the simulation core
+PLOTLY_JS = "plotly.min.js"   # beside the experiments: their viewers share it
 
 
-def _experiment(name: str, out_dir: Path, formats, animate: bool, report=None) -> Outcome:
+def _experiment(name: str, out_dir: Path, formats, animate: bool, report=None,
+                view: bool = True) -> Outcome:
     """Run one experiment; ``report(name, fraction)`` follows it (``COMPILING`` while its
-    kernel compiles), from this process or, through a queue's ``put``, from a worker."""
+    kernel compiles, a text for each step after the simulation), from this process or,
+    through a queue's ``put``, from a worker."""
     from .loading import load_scenario  # noqa: PLC0415
 
     t0 = time.perf_counter()
     tell = (lambda f: report((name, f))) if report else None
     summary = run_to_dir(load_scenario(PREFIX + name), out_dir / name, formats, animate, tell,
-                         (lambda: tell(COMPILING)) if tell else None)
+                         (lambda: tell(COMPILING)) if tell else None, tell,
+                         view and f"../{PLOTLY_JS}")
     return Outcome(name, summary, time.perf_counter() - t0)
 
 
 def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
             animate: bool = False, on_done: Optional[Callable[[Outcome], None]] = None,
-            on_progress: Optional[Callable[[str, float], None]] = None) -> list[Outcome]:
+            on_progress: Optional[Callable[[str, float], None]] = None,
+            view: bool = True) -> list[Outcome]:
     """Run the experiments ``names`` with ``jobs`` worker processes (1: in this process);
     ``on_progress(name, fraction)`` follows each (fraction ``COMPILING`` while its kernel
     compiles) and ``on_done`` is called as each finishes. Returns the outcomes in the order of
-    ``names``."""
+    ``names``. With ``view``, each experiment's 3D viewer (view.html) shares the plotly
+    script written beside them."""
     out_dir.mkdir(parents=True, exist_ok=True)
+    if view:
+        from plotly.offline import get_plotlyjs  # noqa: PLC0415
+
+        with atomic_path(out_dir / PLOTLY_JS) as tmp:
+            tmp.write_text(get_plotlyjs(), encoding="utf-8")
     done: dict[str, Outcome] = {}
     relay = (lambda item: on_progress(*item)) if on_progress else None
     if jobs == 1:
         for name in names:
-            done[name] = _experiment(name, out_dir, formats, animate, relay)
+            done[name] = _experiment(name, out_dir, formats, animate, relay, view)
             if on_done:
                 on_done(done[name])
         return [done[n] for n in names]
@@ -123,7 +148,7 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
         listener = threading.Thread(target=_drain, args=(queue, relay), daemon=True)
         listener.start()
         work = partial(_experiment, out_dir=out_dir, formats=formats, animate=animate,
-                       report=queue.put)
+                       report=queue.put, view=view)
         for outcome in pool.imap_unordered(work, structures_first(names)):
             done[outcome.name] = outcome
             if on_done:
