@@ -5,6 +5,7 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -102,8 +103,9 @@ def test_schema_is_a_json_schema_every_builtin_scenario_meets(tmp_path):
     schema = json.loads((tmp_path / "scenario.schema.json").read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     validator = jsonschema.Draft202012Validator(schema)
-    for name in ("thesis/3.2.2", "thesis/6.4.2", "robustness/gust"):
-        validator.validate(cl.load_scenario(name).model_dump(mode="json", exclude_unset=True))
+    root = Path(cl.__file__).parent / "scenarios"
+    for name in builtin_names():   # the files as written, shorthands and extends too
+        validator.validate(tomllib.loads((root / f"{name}.toml").read_text()))
     doc = tomllib.loads(MINI)
     validator.validate(doc)
     doc["simulation"]["tfinal"] = 3   # a misspelt key is flagged, as the loader flags it

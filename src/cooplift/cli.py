@@ -215,6 +215,12 @@ def schema(out_file: Optional[Path] = typer.Option(
 
     doc = {"$schema": "https://json-schema.org/draft/2020-12/schema",
            **Scenario.model_json_schema()}
+    # a file may start from another one (loading.read_document), and then need not repeat
+    # the keys it requires
+    doc["properties"]["extends"] = {"type": "string", "title": "Extends", "description":
+                                    "a built-in scenario name or a TOML file to start from"}
+    doc["if"] = {"required": ["extends"]}
+    doc["else"] = {"required": doc.pop("required", [])}
     text = json.dumps(doc, indent=2) + "\n"
     if out_file is None:
         out.print(text, markup=False, highlight=False, end="")

@@ -139,6 +139,9 @@ def _terms(v):
 
 
 Reference = list[Term]
+#: What a reference field accepts in a file: a vector (a constant), a term, or a list of them
+#: (the JSON Schema says so, `cooplift schema`)
+REFERENCE_INPUT = Union[list[float], Term, list[Term]]
 
 
 MAX_STEPS = 1e9   # integrator steps of one run (about 40 min of RK4 for three agents)
@@ -327,7 +330,8 @@ class Control(_Model):
     # a warning, instead of refusing them: for studies of what happens when it fails
     allow_unbalanced_setpoints: bool = False
 
-    _refs = field_validator("velocity", "setpoint_shape", mode="before")(lambda v: _terms(v))
+    _refs = field_validator("velocity", "setpoint_shape", mode="before",
+                            json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
 
     @field_validator("Gamma")
     @classmethod
@@ -412,7 +416,8 @@ class Manipulator(_Model):
     redundancy: Literal["phi", "eta1", "eta2"] = "phi"
     singular_threshold: Pos = am_model.SINGULAR_THRESHOLD   # on sigma_min of (6.53) (m/rad)
 
-    @field_validator("joint_axes", mode="before")
+    @field_validator("joint_axes", mode="before",
+                     json_schema_input_type=Union[str, list[list[float]]])
     @classmethod
     def _axes(cls, v):
         """A name such as "x,-y" becomes two unit vectors; vectors pass on to the schema."""
@@ -457,7 +462,8 @@ class Agent(_Model):
     euler: Vec3 = [0.0, 0.0, 0.0]                 # initial (phi, theta, psi) (rad)
     q0: Optional[Annotated[list[float], Field(min_length=8, max_length=8)]] = None  # Ch. 6
 
-    _refs = field_validator("squeeze", mode="before")(lambda v: _terms(v))
+    _refs = field_validator("squeeze", mode="before",
+                            json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
 
     @field_validator("attachment")
     @classmethod
