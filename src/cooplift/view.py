@@ -210,7 +210,7 @@ def figure(traj, camera: str = "follow", max_frames: int = MAX_FRAMES):
     name = traj.meta.get("scenario", {}).get("name", "run")
     fig.update_layout(
         title=dict(text=f"{name}: {traj.meta.get('scenario', {}).get('title', '')}", x=0.01),
-        height=680, margin=dict(l=10, r=10, t=50, b=10), legend=dict(x=0.0, y=0.95),
+        height=600, margin=dict(l=10, r=10, t=50, b=10), legend=dict(x=0.0, y=0.95),
         scene=dict(xaxis=dict(range=xr, title="x, m"), yaxis=dict(range=yr, title="y, m"),
                    zaxis=dict(range=zr, title="z, m"), aspectmode="cube",
                    camera=dict(eye=dict(x=1.4, y=-1.4, z=0.9))),
