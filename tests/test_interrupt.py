@@ -68,6 +68,9 @@ def check_complete(path):
         assert pq.read_table(path).num_rows > 0
     elif kind == ".html":
         assert path.read_text().endswith("</html>")
+    elif kind == ".js":   # the plotly.js the experiments' viewers share
+        from plotly.offline import get_plotlyjs
+        assert path.read_text(encoding="utf-8") == get_plotlyjs()
     elif kind == ".csv":
         with open(path, newline="") as fh:
             rows = list(csv.reader(fh))
