@@ -347,6 +347,12 @@ def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-6, p=None):
     r0 = res(guess)
     if not np.all(np.isfinite(r0)):
         raise NotAnEquilibrium(f"{sc.name}: the closed loop is not finite at the guess")
+    f0 = integrate.rhs(t, guess, p)   # before the root solve, which costs seconds; two
+    later = max(np.abs(integrate.rhs(t + dt, guess, p) - f0).max()   # probes, so that no
+                for dt in (0.37, 1.13))             # period of a reference hides the change
+    if not later <= tol * max(1.0, np.abs(f0).max()):
+        raise NotAnEquilibrium(f"{sc.name}: the closed loop depends on time at t = {t:g} s "
+                               "(a reference still changes): no equilibrium")
     sol = least_squares(res, guess, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
                         x_scale=np.maximum(1.0, np.abs(guess)), max_nfev=200 * guess.size)
     y = sol.x
@@ -366,10 +372,6 @@ def equilibrium(sc: Scenario, guess=None, t=None, tol=1e-6, p=None):
     if not r <= tol * scale:
         raise NotAnEquilibrium(f"{sc.name}: no relative equilibrium near the guess "
                                f"(residual {r:.3g} after the root solve)")
-    later = _residual_fn(p, layout, t + 1.0, y, _positions(layout))(y)
-    if not float(np.abs(later).max()) <= tol * scale:
-        raise NotAnEquilibrium(f"{sc.name}: the closed loop depends on time at t = {t:g} s "
-                               "(a reference still changes): no equilibrium")
     return t, y, r
 
 

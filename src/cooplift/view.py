@@ -149,8 +149,11 @@ def _time_plots(traj):
     return plots
 
 
-def figure(traj, camera: str = "follow", max_frames: int = MAX_FRAMES):
-    """The viewer as a plotly Figure (``camera``: "follow" the payload or "fixed")."""
+def figure(traj, camera: str = "follow", max_frames: int = MAX_FRAMES) -> dict:
+    """The viewer as a plotly figure dict (``camera``: "follow" the payload or "fixed").
+
+    The layout and the first frame go through plotly's graph objects; the animation frames
+    are plain dicts, since validating their 150 x 12 traces took 90 % of the time (4 s)."""
     import plotly.graph_objects as go  # noqa: PLC0415
     from plotly.subplots import make_subplots  # noqa: PLC0415
 
@@ -188,16 +191,16 @@ def figure(traj, camera: str = "follow", max_frames: int = MAX_FRAMES):
     changing = list(range(n_scene)) + [c for c, _ in cursors]
     frames = []
     for k in rows:
-        data = [go.Scatter3d(**tr) for tr in scene.traces(k, rows[rows <= k])]
-        data += [go.Scatter(x=[traj.t[k]] * 2, y=span) for _, span in cursors]
+        data = [{"type": "scatter3d", **tr} for tr in scene.traces(k, rows[rows <= k])]
+        data += [{"type": "scatter", "x": [float(traj.t[k])] * 2, "y": span}
+                 for _, span in cursors]
         layout = {}
         if camera == "follow":
             xr, yr, zr = scene.ranges(k)
             layout = dict(scene=dict(xaxis=dict(range=xr), yaxis=dict(range=yr),
                                      zaxis=dict(range=zr)))
-        frames.append(go.Frame(name=f"{traj.t[k]:.2f}", data=data, traces=changing,
-                               layout=layout))
-    fig.frames = frames
+        frames.append(dict(name=f"{traj.t[k]:.2f}", data=data, traces=changing,
+                           layout=layout))
     xr, yr, zr = scene.ranges(rows[0] if camera == "follow" else None)
     step_ms = 1000 * float(np.median(np.diff(traj.t[rows]))) if rows.size > 1 else 100.0
 
@@ -222,20 +225,23 @@ def figure(traj, camera: str = "follow", max_frames: int = MAX_FRAMES):
                                                  mode="immediate", transition=dict(duration=0))])])],
         sliders=[dict(active=0, x=0.22, y=0.0, len=0.4, xanchor="left", yanchor="top",
                       pad=dict(t=30), currentvalue=dict(prefix="t = ", suffix=" s"),
-                      steps=[dict(label=f.name, method="animate",
-                                  args=[[f.name], dict(mode="immediate", frame=dict(
+                      steps=[dict(label=f["name"], method="animate",
+                                  args=[[f["name"]], dict(mode="immediate", frame=dict(
                                       duration=0, redraw=True), transition=dict(duration=0))])
                              for f in frames])])
-    return fig
+    return {**fig.to_dict(), "frames": frames}
 
 
 def write_view(traj, path, camera: str = "follow", max_frames: int = MAX_FRAMES,
                include_plotlyjs=True) -> Path:
     """Write the viewer to ``path`` (HTML; plotly's JavaScript inside unless
     ``include_plotlyjs`` names a script beside it, as the reproduction's pages share one)."""
+    import plotly.io as pio  # noqa: PLC0415
+
     fig = figure(traj, camera, max_frames)
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.write_html(tmp, include_plotlyjs=include_plotlyjs, full_html=True,
-                       auto_play=False, config={"responsive": True, "displaylogo": False})
+        pio.write_html(fig, tmp, include_plotlyjs=include_plotlyjs, full_html=True,
+                       auto_play=False, validate=False,
+                       config={"responsive": True, "displaylogo": False})
     return path
