@@ -4,7 +4,7 @@ parameters, with the boundaries found by bisection (docs/linear-analysis.md).
 A parameter is a path of the override syntax (loading.apply_overrides, ``cl.variant``) that
 names a number of the scenario, or a list of numbers (every entry is set to the value: a
 diagonal gain such as ``control.Gamma`` scans Gamma I). Each point is linearized at a relative
-equilibrium found by a root solve, continued from the previous point's (linear.equilibrium).
+equilibrium found by a root solve, continued from the previous point's (equilibrium.equilibrium).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import linear
+from . import equilibrium, linear
 from .loading import _STEP, variant
 from .schema import Scenario, ScenarioError
 
@@ -203,12 +203,12 @@ class _Point:
         guess = guess if guess is not None else self.guess
         try:
             if guess is None:
-                raise linear.NotAnEquilibrium("no guess")
-            t, y, _ = linear.equilibrium(sc, guess=guess, tol=self.tol)
-        except linear.NotAnEquilibrium:
+                raise equilibrium.NotAnEquilibrium("no guess")
+            t, y, _ = equilibrium.equilibrium(sc, guess=guess, tol=self.tol)
+        except equilibrium.NotAnEquilibrium:
             try:
-                t, y, _ = linear.equilibrium(sc, guess=None, tol=self.tol)   # from a run
-            except linear.NotAnEquilibrium as e:
+                t, y, _ = equilibrium.equilibrium(sc, guess=None, tol=self.tol)   # from a run
+            except equilibrium.NotAnEquilibrium as e:
                 where = ", ".join(f"{p} = {v:g}" for p, v in zip(self.paths, values))
                 raise StabilityError(f"{where}: {e}") from None
         self.guess = y
@@ -223,8 +223,8 @@ class _Point:
         for values in candidates:
             try:
                 sc = self.scenario(values)
-                t, y, _ = linear.equilibrium(sc, guess=None, tol=self.tol)
-            except (linear.NotAnEquilibrium, StabilityError):
+                t, y, _ = equilibrium.equilibrium(sc, guess=None, tol=self.tol)
+            except (equilibrium.NotAnEquilibrium, StabilityError):
                 continue
             self.guess = y
             return values
