@@ -95,6 +95,21 @@ def test_show_prints_the_resolved_scenario_as_toml():
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 
 
+def test_show_output_loads_back_as_the_same_scenario(tmp_path):
+    """For every built-in scenario, in process: the printed TOML validates to the same model
+    (a rigid payload's restated default setpoint_shape was refused once)."""
+    from typer.testing import CliRunner
+
+    from cooplift.cli import app
+
+    for name in cl.builtin_names():
+        r = CliRunner().invoke(app, ["show", name])
+        assert r.exit_code == 0, r.output
+        f = tmp_path / "shown.toml"
+        f.write_text(r.stdout)
+        assert cl.load_scenario(f) == cl.load_scenario(name), name
+
+
 def test_schema_is_a_json_schema_every_builtin_scenario_meets(tmp_path):
     import jsonschema
 

@@ -713,7 +713,7 @@ class Scenario(_Model):
         if any(t.value[1] or t.value[2] for t in shape):
             raise ValueError("control.setpoint_shape: the shape s(t) of f_i^d is the first "
                              "component; the others are unused and must be 0")
-        if rigid and "setpoint_shape" in self.control.model_fields_set:
+        if rigid and [t.row() for t in shape] != [Term(value=[1.0, 0.0, 0.0]).row()]:
             raise ValueError("control.setpoint_shape: law = 'attitude' sets f^d by (5.21); "
                              "the shape applies to the point-mass laws only")
         findings = self.setpoint_findings()
