@@ -170,7 +170,8 @@ def test_shape_components_and_rigid_shape_are_refused():
         apply_overrides(doc, {SHAPE: [1.0, 0.0, 1.0]}))
     rigid = read_document("thesis/5.5.3-a")[0]
     assert "law = 'attitude' sets f^d by (5.21)" in refusal(
-        apply_overrides(rigid, {SHAPE: [1.0, 0.0, 0.0]}))
+        apply_overrides(rigid, {SHAPE: {"value": [1.0, 0.0, 0.0], "law": "ramp"}}))
+    from_dict(apply_overrides(rigid, {SHAPE: [1.0, 0.0, 0.0]}))   # the default, restated
 
 
 def test_no_contact_law_carries_nothing_and_checks_no_setpoint():
