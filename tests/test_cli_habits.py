@@ -3,8 +3,8 @@ default output folder, help without stray markup, show and schema."""
 
 import json
 import os
+import resource
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -36,14 +36,17 @@ squeeze = [0.0, -2.0, 0.0]
 @pytest.mark.parametrize("args", [["--help"], ["list"]], ids=["help", "list"])
 def test_help_and_list_answer_fast_in_a_fresh_process(args):
     """Best of three fresh processes under 0.5 s (the bound of issue 19; the interpreter's
-    own start is part of it), and none of numba, scipy, matplotlib imported."""
+    own start is part of it), and none of numba, scipy, matplotlib imported. The time is the
+    child's CPU time (user + system), which is its wall time on an idle machine; the wall
+    time is not, while the suite's other worker compiles on the same two cores."""
     best = float("inf")
     for _ in range(3):
-        t0 = time.perf_counter()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         r = cooplift(*args)
-        best = min(best, time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best = min(best, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
         assert r.returncode == 0, r.stderr
-    assert best < 0.5, f"{args}: {best:.3f} s"
+    assert best < 0.5, f"{args}: {best:.3f} s of CPU"
     r = cooplift(*args, env={**os.environ, "PYTHONPROFILEIMPORTTIME": "1"})
     imported = {line.split("|")[-1].strip() for line in r.stderr.splitlines() if "|" in line}
     assert not imported & {"numba", "scipy", "matplotlib", "pandas", "plotly"}, args
