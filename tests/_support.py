@@ -10,6 +10,20 @@ import numpy as np
 import cooplift as cl
 
 
+#: A small valid scenario file: two agents squeezing the payload, 0.5 s.
+TWO_AGENTS = """
+name = "mini"
+[simulation]
+t_final = 0.5
+[[agents]]
+attachment = [0.0, -0.15, 0.0]
+squeeze = [0.0, 2.0, 0.0]
+[[agents]]
+attachment = [0.0, 0.15, 0.0]
+squeeze = [0.0, -2.0, 0.0]
+"""
+
+
 def cooplift(*args, timeout=600, background=False, **kw):
     """``python -m cooplift ARGS`` in a fresh process of this interpreter, output as text.
 

@@ -10,19 +10,9 @@ import cooplift as cl
 from cooplift.assembly import build
 from cooplift.params import agent_param
 
-from _support import cooplift
+from _support import TWO_AGENTS, cooplift
 
-GOOD = """
-name = "mini"
-[simulation]
-t_final = 0.5
-[[agents]]
-attachment = [0.0, -0.15, 0.0]
-squeeze = [0.0, 2.0, 0.0]
-[[agents]]
-attachment = [0.0, 0.15, 0.0]
-squeeze = [0.0, -2.0, 0.0]
-"""
+GOOD = TWO_AGENTS   # a valid scenario file, 0.5 s
 
 
 def test_run_writes_trajectory_summary_and_figures(tmp_path):

@@ -12,25 +12,15 @@ import pytest
 import cooplift as cl
 from cooplift.loading import builtin_names
 
-from _support import cooplift
+from _support import TWO_AGENTS, cooplift
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-MINI = """
-name = "mini"
-title = "Two agents for a moment"
-[simulation]
-t_final = 0.2
-[[agents]]
-attachment = [0.0, -0.15, 0.0]
-squeeze = [0.0, 2.0, 0.0]
-[[agents]]
-attachment = [0.0, 0.15, 0.0]
-squeeze = [0.0, -2.0, 0.0]
-"""
+MINI = TWO_AGENTS.replace("t_final = 0.5", "t_final = 0.2").replace(
+    'name = "mini"', 'name = "mini"\ntitle = "Two agents for a moment"')
 
 
 @pytest.mark.parametrize("args", [["--help"], ["list"]], ids=["help", "list"])
