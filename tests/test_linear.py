@@ -104,3 +104,18 @@ def test_a_point_that_is_not_an_equilibrium_is_refused():
     sc = cl.load_scenario("thesis/5.5.3-b")      # diverges: no steady state to run to
     with pytest.raises(linear.NotAnEquilibrium, match="run to steady state failed"):
         linear.linearize(sc, at="steady")
+
+
+def test_reproduce_compares_the_slowest_mode_with_the_run():
+    """linear.convergence, the report's predicted-against-measured entry: on 5.5.3-a the
+    slowest mode (the attitude law's, tau = 6.27 s) is what the run's distance to its
+    equilibrium decays with, within 1 %; a run whose references still change at its end
+    (3.2.3-rotating's turning heading) is refused at once, with the reason."""
+    sc = cl.load_scenario("thesis/5.5.3-a")
+    out = linear.convergence(sc, cl.simulate(sc))
+    assert out["predicted_tau_s"] == pytest.approx(6.266, rel=1e-3)
+    assert out["measured_tau_s"] == pytest.approx(out["predicted_tau_s"], rel=0.01)
+    assert out["note"] == ""
+    sc = cl.load_scenario("thesis/3.2.3-rotating")
+    out = linear.convergence(sc, cl.simulate(sc))
+    assert out["predicted_tau_s"] is None and "depends on time" in out["note"]
