@@ -14,7 +14,8 @@ from . import disturbances as dist
 from . import sensing, signals, timelaws
 from .control.force import Adaptive
 from .control.manipulator import Manipulators
-from .control.payload_attitude import FD_RATE_EXACT, FD_RATE_ZERO, AttitudeLaw, attachment_constants
+from .control.payload_attitude import (FD_RATE_EXACT, FD_RATE_ZERO, MOMENT_CONSISTENT,
+                                       MOMENT_PRINTED, AttitudeLaw, attachment_constants)
 from .geometry import euler_to_R, quat_to_R
 from .graph import laplacian, link_dropped
 from .models import contact
@@ -138,7 +139,8 @@ def _attitude_law(sc: Scenario) -> AttitudeLaw:
     return AttitudeLaw(q_d=tuple(float(x) for x in pa.q_d), R_d=_rows(quat_to_R(pa.q_d)),
                        r_bar=r_bar, G0_inv=G0_inv,
                        k_q=float(pa.k_q), k_Omega=float(pa.k_Omega),
-                       fd_rate=FD_RATE_EXACT if pa.fd_rate == "exact" else FD_RATE_ZERO)
+                       fd_rate=FD_RATE_EXACT if pa.fd_rate == "exact" else FD_RATE_ZERO,
+                       moment=MOMENT_PRINTED if pa.moment == "printed" else MOMENT_CONSISTENT)
 
 
 def _hooks(sc: Scenario):

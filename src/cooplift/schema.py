@@ -284,6 +284,9 @@ class PayloadAttitude(_Model):
     k_q: Pos = 0.1                  # k_qv of (5.16) (N m)
     k_Omega: Pos = 0.2              # k_Omega_c of (5.16) (N m s)
     fd_rate: Literal["exact", "zero"] = "exact"   # f^d' in u_i' of (5.19)
+    # moment of (5.16): frame-consistent -k_Omega Omega_c - k_q R_c^d q_v^e, or as printed
+    # -k_Omega Omega_c - k_q q_v^e (the erratum, docs/payload-attitude.md)
+    moment: Literal["consistent", "printed"] = "consistent"
 
     @field_validator("q_v_d")
     @classmethod

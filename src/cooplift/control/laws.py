@@ -113,7 +113,7 @@ def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks):
         sF2, st2 = v3.add(sF2, s2), v3.add(st2, v3.cross(r_b, s2))
     Om1, Om2, w, w1 = angular_accelerations(Rc, Om, tau, tau1, rigid.I_c, rigid.I_c_inv)
     q_e, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
-        q, law.q_d, law.R_d, Om, Om1, Om2, core.M_c, core.g, law.k_Omega, law.k_q)
+        q, law.q_d, law.R_d, Om, Om1, Om2, core.M_c, core.g, law.k_Omega, law.k_q, law.moment)
     c0, o0, c1, o1, c2, o2 = setpoint_terms(Rc, Om, h_F, h_t, w_F, w_t, w1_F, w1_t, (sF, st),
                                             (sF1, st1), (sF2, st2), law.r_bar, law.G0_inv, n)
     for i in range(n):

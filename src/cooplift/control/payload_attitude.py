@@ -10,7 +10,8 @@ and squeeze forces ``s_body`` (N, 3) in the payload frame; forces (N, 3) in the 
 frame, in newtons; gains per agent as (N, 3, 3) matrices ``K``, ``Gamma``.
 
 Corrections to the printed thesis (docs/thesis-notes.md, docs/payload-attitude.md):
-- (5.16) uses the frame-consistent moment ``-k_Omega Omega_c - k_q R_c^d q_v^e``.
+- (5.16) uses the frame-consistent moment ``-k_Omega Omega_c - k_q R_c^d q_v^e`` (the printed
+  ``-k_Omega Omega_c - k_q q_v^e`` is selectable, ``MOMENT_PRINTED``, to show the erratum).
 - ``f^d'`` is the exact time derivative of (5.21), not (5.42)-(5.45).
 The schema refuses attachments for which ``Lambda Lambda^T`` is singular (collinear points,
 schema.check_attachments): the setpoints would be infinite.
@@ -31,6 +32,11 @@ from cooplift.models.rigid_payload import contact_wrench
 # Choices of f^d' in u_i' of (5.19): zero is the shortcut of the last paragraph of 5.5.3.
 FD_RATE_ZERO = 0
 FD_RATE_EXACT = 1
+# Forms of the moment of (5.16): the frame-consistent -k_Omega Omega_c - k_q R_c^d q_v^e (the
+# project's), or the printed -k_Omega Omega_c - k_q q_v^e (q_v^e of the desired frame used as
+# an inertial vector; docs/payload-attitude.md).
+MOMENT_CONSISTENT = 0
+MOMENT_PRINTED = 1
 
 
 class AttitudeLaw(NamedTuple):
@@ -44,6 +50,7 @@ class AttitudeLaw(NamedTuple):
     k_q: float
     k_Omega: float
     fd_rate: int    # FD_RATE_ZERO | FD_RATE_EXACT
+    moment: int     # MOMENT_CONSISTENT | MOMENT_PRINTED
 
 
 @jit
@@ -138,7 +145,7 @@ def grasp_pinv(q, r):
 
 
 @jit
-def setpoint_wrenches(q, q_d, R_d, Omega, Omega1, Omega2, M_c, g, k_Omega, k_q):
+def setpoint_wrenches(q, q_d, R_d, Omega, Omega1, Omega2, M_c, g, k_Omega, k_q, moment):
     """The wrench ``h`` of (5.15)-(5.16), (5.20) and the two rates the setpoint derivatives need.
 
     ``h = [M_c g e3; -k_Omega Omega_c - k_q nu]`` with the frame-consistent moment of
@@ -152,6 +159,11 @@ def setpoint_wrenches(q, q_d, R_d, Omega, Omega1, Omega2, M_c, g, k_Omega, k_q):
         w  = [-M_c g Omega x e3; -k_Omega Omega' - (k_q/2) (q_0^e Omega - Omega x nu)],
         w' = [-M_c g Omega' x e3; -k_Omega Omega'' - (k_q/2) (q_0^e' Omega + q_0^e Omega'
                                                    - Omega' x nu - Omega x nu')].
+
+    ``moment = MOMENT_PRINTED``: the printed (5.16), ``h_t = -k_Omega Omega_c - k_q p`` with
+    ``p = q_v^e`` itself, ``p' = 0.5 (q_0^e W + W x p)``, ``W = (R_c^d)^T Omega_c`` (5.30),
+    ``p'' = 0.5 (q_0^e' W + q_0^e W' + W' x p + W x p')``; then ``w_t = -k_Omega Omega'
+    - k_q (p' - Omega x p)`` and ``w_t' = -k_Omega Omega'' - k_q (p'' - Omega' x p - Omega x p')``.
     """
     q_e = qmul((q_d[0], -q_d[1], -q_d[2], -q_d[3]), q)
     q0 = q_e[0]
@@ -163,6 +175,17 @@ def setpoint_wrenches(q, q_d, R_d, Omega, Omega1, Omega2, M_c, g, k_Omega, k_q):
     w_F = (-Mg * Omega[1], Mg * Omega[0], 0.0)    # -M_c g Omega x e3
     w_t = v3.lin3(-k_Omega, Omega1, -0.5 * k_q * q0, Omega, 0.5 * k_q, v3.cross(Omega, nu))
     w1_F = (-Mg * Omega1[1], Mg * Omega1[0], 0.0)
+    if moment == MOMENT_PRINTED:
+        p = (q_e[1], q_e[2], q_e[3])
+        W, W1 = v3.mtv(R_d, Omega), v3.mtv(R_d, Omega1)
+        p1 = v3.lin(0.5 * q0, W, 0.5, v3.cross(W, p))
+        p2 = v3.add(v3.lin(0.5 * q0_1, W, 0.5 * q0, W1),
+                    v3.lin(0.5, v3.cross(W1, p), 0.5, v3.cross(W, p1)))
+        h_t = v3.lin(-k_Omega, Omega, -k_q, p)
+        w_t = v3.lin(-k_Omega, Omega1, -k_q, v3.sub(p1, v3.cross(Omega, p)))
+        w1_t = v3.lin(-k_Omega, Omega2, -k_q, v3.sub(p2, v3.add(v3.cross(Omega1, p),
+                                                               v3.cross(Omega, p1))))
+        return q_e, h_F, h_t, w_F, w_t, w1_F, w1_t
     w1_t = v3.add(v3.lin3(-k_Omega, Omega2, -0.5 * k_q * q0_1, Omega, -0.5 * k_q * q0, Omega1),
                   v3.lin(0.5 * k_q, v3.cross(Omega1, nu), 0.5 * k_q, v3.cross(Omega, nu1)))
     return q_e, h_F, h_t, w_F, w_t, w1_F, w1_t
@@ -211,13 +234,13 @@ def agent_setpoint(R, w, w1, d, s, s1, s2, c0, o0, c1, o1, c2, o2):
 
 @jit
 def setpoint_derivatives(q, q_d, Omega_c, Omega_c_dot, Omega_c_ddot, r, s_body, M_c, g,
-                         k_Omega, k_q):
+                         k_Omega, k_q, moment=MOMENT_CONSISTENT):
     """``f^d`` (5.21) and its exact first and second time derivatives, each (N, 3), for
     constant payload-frame squeeze inputs ``s_body``: array form of :func:`agent_setpoint`."""
     n = r.shape[0]
     R = quat_rot(q)
     _, h_F, h_t, w_F, w_t, w1_F, w1_t = setpoint_wrenches(
-        q, q_d, quat_rot(q_d), Omega_c, Omega_c_dot, Omega_c_ddot, M_c, g, k_Omega, k_q)
+        q, q_d, quat_rot(q_d), Omega_c, Omega_c_dot, Omega_c_ddot, M_c, g, k_Omega, k_q, moment)
     r_bar, G0_inv = attachment_geometry(r)
     F_s, tau_s = np.zeros(3), np.zeros(3)
     for i in range(n):
@@ -245,7 +268,8 @@ def attitude_error(q, q_d):
     ``q_0^e`` is made (the thesis has none): with ``q_0^e < 0`` the law turns the long way.
     """
     z = np.zeros(3)
-    return np.array(setpoint_wrenches(q, q_d, quat_rot(q_d), z, z, z, 0.0, 0.0, 0.0, 0.0)[0])
+    return np.array(setpoint_wrenches(q, q_d, quat_rot(q_d), z, z, z, 0.0, 0.0, 0.0, 0.0,
+                                      MOMENT_CONSISTENT)[0])
 
 
 @jit
@@ -254,7 +278,7 @@ def wrench_setpoint(q, q_d, Omega_c, M_c, g, k_Omega, k_q):
     (:func:`setpoint_wrenches`)."""
     z = np.zeros(3)
     _, h_F, h_t, _, _, _, _ = setpoint_wrenches(q, q_d, quat_rot(q_d), Omega_c, z, z, M_c, g,
-                                                k_Omega, k_q)
+                                                k_Omega, k_q, MOMENT_CONSISTENT)
     return np.array([h_F[0], h_F[1], h_F[2], h_t[0], h_t[1], h_t[2]])
 
 
