@@ -1,0 +1,95 @@
+"""What a designer states in a scenario (issue 22, item 4): the printed moment law (5.16)
+beside the frame-consistent one, the desired attitude as a full quaternion, weighted graph
+edges. docs/payload-attitude.md, docs/scenarios.md."""
+
+import math
+
+import numpy as np
+import pytest
+
+import cooplift as cl
+from cooplift.control.payload_attitude import (MOMENT_CONSISTENT, MOMENT_PRINTED,
+                                               setpoint_wrenches)
+from cooplift.geometry import qmul, quat_to_R
+from cooplift.schema import ScenarioError
+
+
+def _tilt(r, t):
+    """|q_v^e| in the tilt (x, y) components at time t of a run."""
+    k = np.searchsorted(r.t, t)
+    return math.hypot(*r["q_v_e"][k, :2])
+
+
+@pytest.mark.parametrize("moment", [MOMENT_CONSISTENT, MOMENT_PRINTED])
+def test_moment_rates_match_finite_differences(moment):
+    """w = h' - Omega^ h and w' of setpoint_wrenches, both forms, along a rotation at a
+    constant inertial Omega_c (q' = 0.5 [0; Omega] q), by central differences."""
+    Om = (0.3, -0.5, 0.7)
+    q0 = np.array([0.9, 0.1, -0.3, 0.2])
+    q0 /= np.linalg.norm(q0)
+    q_d = (math.cos(0.7), 0.0, 0.0, math.sin(0.7))
+    R_d = tuple(map(tuple, quat_to_R(np.array(q_d))))
+    w_n = np.linalg.norm(Om)
+    z = (0.0, 0.0, 0.0)
+
+    def at(t):
+        a = 0.5 * w_n * t
+        e = (math.cos(a),) + tuple(math.sin(a) * x / w_n for x in Om)
+        q = tuple(qmul(e, tuple(q0)))
+        _, h_F, h_t, w_F, w_t, _, w1_t = setpoint_wrenches(q, q_d, R_d, Om, z, z, 1.5, 9.81,
+                                                           0.8, 2.0, moment)
+        return np.array(h_t), np.array(w_t), np.array(w1_t)
+
+    h = 1e-5
+    h_t, w_t, w1_t = at(0.3)
+    dh = (at(0.3 + h)[0] - at(0.3 - h)[0]) / (2 * h)
+    dw = (at(0.3 + h)[1] - at(0.3 - h)[1]) / (2 * h)
+    np.testing.assert_allclose(w_t, dh - np.cross(Om, h_t), rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(w1_t, dw, rtol=1e-8, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def moment_runs():
+    base = cl.load_scenario("thesis/5.5.3-b-stable", {"simulation.t_final": 60.0})
+    runs = {m: cl.simulate(cl.variant(base, {"control.payload_attitude.moment": m}))
+            for m in ["consistent", "printed"]}
+    runs[None] = cl.simulate(base)
+    return runs
+
+
+def test_default_moment_is_the_consistent_one_bit_for_bit(moment_runs):
+    a, b = moment_runs[None], moment_runs["consistent"]
+    assert np.array_equal(a.states, b.states)
+
+
+def test_printed_moment_leaves_a_slow_tilt_mode_unstable(moment_runs):
+    """The erratum as a run (docs/payload-attitude.md): the printed (5.16) turns the payload
+    90 degrees about z as the consistent one does, but its tilt error grows at 0.034 1/s
+    (measured 1.3e-4 at 30 s, 3.6e-4 at 60 s), while the consistent one's decays."""
+    c, p = moment_runs["consistent"], moment_runs["printed"]
+    assert c.ok and p.ok
+    rate = math.log(_tilt(p, 59.9) / _tilt(p, 30.0)) / 29.9
+    assert rate == pytest.approx(0.034, rel=0.1)
+    assert _tilt(c, 59.9) < 1e-8 < 1e-4 < _tilt(p, 30.0)
+    # the yaw turn itself is done by both
+    assert abs(p["q_v_e"][-1, 2]) < 1e-6 and abs(c["q_v_e"][-1, 2]) < 1e-6
+
+
+def test_moment_forms_have_different_stability_regions():
+    """k_Omega_c over [0.1, 3] on 5.5.3-b-stable: consistent stable up to 1.4787, printed
+    nowhere (abscissa +2.05 1/s at 0.1 falling to +0.016 at 1.29, then the fast mode)."""
+    base = cl.load_scenario("thesis/5.5.3-b-stable")
+    regions = {m: cl.stability_region(cl.variant(base, {"control.payload_attitude.moment": m}),
+                                      "control.payload_attitude.k_Omega", 0.1, 3.0, points=9)
+               for m in ["consistent", "printed"]}
+    c, p = regions["consistent"], regions["printed"]
+    assert len(c.boundaries) == 1 and c.boundaries[0] == pytest.approx(1.4787, rel=1e-3)
+    assert c.intervals[0][0] == pytest.approx(0.1)
+    assert p.intervals == [] and np.all(np.asarray(p.abscissa) > 0)
+
+
+def test_bad_moment_form_is_one_line_naming_the_field():
+    with pytest.raises(ScenarioError) as e:
+        cl.load_scenario("thesis/5.5.3-a", {"control.payload_attitude.moment": "upside"})
+    msg = str(e.value)
+    assert "moment" in msg and "\n" not in msg, msg
