@@ -93,3 +93,48 @@ def test_bad_moment_form_is_one_line_naming_the_field():
         cl.load_scenario("thesis/5.5.3-a", {"control.payload_attitude.moment": "upside"})
     msg = str(e.value)
     assert "moment" in msg and "\n" not in msg, msg
+
+
+def _turn(overrides):
+    base = cl.load_scenario("thesis/5.5.3-b-stable", {"simulation.t_final": 20.0,
+                                                      "control.payload_attitude.axis": [1, 2, 3],
+                                                      "control.payload_attitude.angle": 1.2})
+    return cl.variant(base, overrides) if overrides else base
+
+
+def test_full_quaternion_target_equals_axis_angle_bit_for_bit():
+    by_axis = _turn({})
+    q = by_axis.control.payload_attitude.target
+    given = _turn({"control.payload_attitude.q_d": q.tolist()})   # replaces axis and angle
+    assert given.control.payload_attitude.axis is None
+    assert np.array_equal(given.control.payload_attitude.target, q)
+    a, b = cl.simulate(by_axis), cl.simulate(given)
+    assert a.ok and np.array_equal(a.states, b.states)
+
+
+def test_target_in_the_other_hemisphere_is_accepted_and_reached():
+    """q_d with q0 < 0 is the same attitude as -q_d; the law (no sign switch) turns the long
+    way round, to q_c = q_d (|q_c . q_d| = 1)."""
+    q = _turn({}).control.payload_attitude.target
+    sc = _turn({"control.payload_attitude.q_d": (-q).tolist(), "simulation.t_final": 30.0})
+    r = cl.simulate(sc)
+    assert r.ok, r.meta["status"]["message"]
+    assert abs(abs(r["q_c"][-1] @ q) - 1.0) < 1e-8
+
+
+@pytest.mark.parametrize("overrides, text", [
+    ({"control.payload_attitude.q_d": [1.0, 0.1, 0.0, 0.0]}, "q_d must be a unit quaternion"),
+    ({"control.payload_attitude.q_d": [1.0, 0.0, 0.0]}, "q_d"),
+])
+def test_bad_full_quaternion_is_one_line_naming_the_field(overrides, text):
+    with pytest.raises(ScenarioError) as e:
+        cl.load_scenario("thesis/5.5.3-a", overrides)
+    msg = str(e.value)
+    assert text in msg and "\n" not in msg, msg
+
+
+def test_full_quaternion_excludes_the_other_forms():
+    from pydantic import ValidationError
+    from cooplift.schema import PayloadAttitude
+    with pytest.raises(ValidationError, match="only one"):
+        PayloadAttitude(q_d=[1.0, 0.0, 0.0, 0.0], q_v_d=[0.0, 0.0, 0.0])

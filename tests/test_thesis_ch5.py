@@ -271,7 +271,7 @@ def test_general_N_to_an_arbitrary_attitude(points, axis, angle, inertia, settle
     sc = _team(points, axis=axis, angle=angle, inertia=inertia)
     r = cl.simulate(sc)
     assert r.ok, r.meta["status"]["message"]
-    q_d = sc.control.payload_attitude.q_d
+    q_d = sc.control.payload_attitude.target
     assert norms(r, "q_v_e")[0] == pytest.approx(np.sin(angle / 2))
     assert settling_time(r.t, norms(r, "q_v_e"), 0.0, 1e-3) == pytest.approx(settle, abs=0.1)
     assert norms(r, "q_v_e")[-1] == pytest.approx(end, rel=0.05)

@@ -136,7 +136,8 @@ def _rigid(sc: Scenario) -> RigidPayload:
 def _attitude_law(sc: Scenario) -> AttitudeLaw:
     pa = sc.control.payload_attitude
     r_bar, G0_inv = attachment_constants(np.array([a.attachment for a in sc.agents], float))
-    return AttitudeLaw(q_d=tuple(float(x) for x in pa.q_d), R_d=_rows(quat_to_R(pa.q_d)),
+    q_d = pa.target
+    return AttitudeLaw(q_d=tuple(float(x) for x in q_d), R_d=_rows(quat_to_R(q_d)),
                        r_bar=r_bar, G0_inv=G0_inv,
                        k_q=float(pa.k_q), k_Omega=float(pa.k_Omega),
                        fd_rate=FD_RATE_EXACT if pa.fd_rate == "exact" else FD_RATE_ZERO,

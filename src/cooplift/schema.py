@@ -93,8 +93,9 @@ EXCLUDES = {
     "control.estimation.graph": {"edges": ("adjacency", "laplacian"),
                                  "adjacency": ("edges", "directed", "laplacian"),
                                  "laplacian": ("edges", "directed", "adjacency")},
-    "control.payload_attitude": {"q_v_d": ("axis", "angle"), "axis": ("q_v_d",),
-                                 "angle": ("q_v_d",)},
+    "control.payload_attitude": {"q_v_d": ("axis", "angle", "q_d"),
+                                 "axis": ("q_v_d", "q_d"), "angle": ("q_v_d", "q_d"),
+                                 "q_d": ("q_v_d", "axis", "angle")},
     "contact": {"law": ("exponent",)},   # an exponent belongs to its law
 }
 
@@ -279,6 +280,9 @@ class PayloadAttitude(_Model):
     """Payload attitude by force setpoints (5.15)-(5.21): target, gains of (5.16), f^d' choice."""
 
     q_v_d: Optional[Vec3] = None    # desired vector quaternion q_v^d; q_0^d = +sqrt(1 - |q_v^d|^2)
+    # or the full desired quaternion [q0, qv], unit, either hemisphere (q0 < 0: the law,
+    # without a sign switch, turns the long way round to it)
+    q_d: Optional[Annotated[list[float], Field(min_length=4, max_length=4)]] = None
     axis: Optional[Vec3] = None     # or a rotation axis ...
     angle: Optional[float] = None   # ... and angle (rad); neither: level (q^d = [1, 0, 0, 0])
     k_q: Pos = 0.1                  # k_qv of (5.16) (N m)
@@ -296,8 +300,22 @@ class PayloadAttitude(_Model):
                              "unit quaternion")
         return v
 
+    @field_validator("q_d")
+    @classmethod
+    def _unit_q_d(cls, v):
+        if v is None:
+            return v
+        n = math.sqrt(sum(x * x for x in v))
+        if abs(n - 1.0) > 1e-6:
+            raise ValueError(f"q_d must be a unit quaternion [q0, qv], |q_d| = {n:.6g}")
+        # within rounding of unit: used as given (bit for bit); else normalized
+        return list(v) if abs(n - 1.0) <= 1e-12 else [x / n for x in v]
+
     @model_validator(mode="after")
     def _one(self):
+        if self.q_d is not None and (self.q_v_d is not None or self.axis is not None
+                                     or self.angle is not None):
+            raise ValueError("give q_d or q_v_d or axis and angle, only one")
         if self.q_v_d is not None and (self.axis is not None or self.angle is not None):
             raise ValueError("give q_v_d or axis and angle, not both")
         if (self.axis is None) != (self.angle is None):
@@ -307,8 +325,10 @@ class PayloadAttitude(_Model):
         return self
 
     @property
-    def q_d(self) -> np.ndarray:
-        """The desired attitude q^d = [q0, qv] (scalar first)."""
+    def target(self) -> np.ndarray:
+        """The desired attitude q^d = [q0, qv] (scalar first), of whichever form was given."""
+        if self.q_d is not None:
+            return np.array(self.q_d, dtype=float)
         if self.q_v_d is not None:
             qv = np.array(self.q_v_d, dtype=float)
             return np.concatenate([[np.sqrt(max(0.0, 1.0 - qv @ qv))], qv])
