@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import importlib
 import time
 
 import numpy as np
@@ -20,7 +21,7 @@ from cooplift.assembly import build
 from cooplift.trajectory import split_signals
 
 SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/5.5.3-a", "thesis/6.4.2"]
-simulate_module = sys.modules["cooplift.simulate"]
+simulate_module = importlib.import_module("cooplift.simulate")   # the module, not cl.simulate
 
 
 def best(f, repeats=10) -> float:

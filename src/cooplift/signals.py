@@ -9,6 +9,7 @@ the controller's intermediates (setpoints, commands) pass through it, so nothing
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 
@@ -122,6 +123,7 @@ def column(col: int, n: int) -> tuple:
     return agent, next(s.name for s in items if table[s.name] <= offset < table[s.name] + s.size)
 
 
+@functools.lru_cache(maxsize=64)
 def column_ids(n: int):
     """For each column of a signal row of n agents, the index of its signal (agent by agent,
     then the team's), as an int array."""

@@ -62,14 +62,14 @@ def signal_failure(T: np.ndarray, S: np.ndarray, n: int):
     overflow (a spring of 1e-300 N/m stores f^2 / 2k)."""
     from . import signals  # noqa: PLC0415
 
-    bad = ~np.isfinite(S)
+    finite = np.isfinite(S)
     ids = signals.column_ids(n)   # a signal is logged if any column of it is finite somewhere
-    logged = np.bincount(ids, weights=(~bad).any(axis=0), minlength=ids.max() + 1)[ids] > 0
-    rows = np.flatnonzero((bad & logged).any(axis=1))
-    if rows.size == 0:
+    logged = np.bincount(ids, weights=finite.any(axis=0), minlength=ids.max() + 1)[ids] > 0
+    broken = logged & ~finite.all(axis=0)
+    if not broken.any():
         return None
-    row = int(rows[0])
-    col = int(np.flatnonzero(bad[row] & logged)[0])
+    row = int(np.flatnonzero(~finite[:, broken].all(axis=1))[0])
+    col = int(np.flatnonzero(~finite[row] & broken)[0])
     agent, name = signals.column(col, n)
     status = np.array([NONFINITE, -1 if agent is None else agent, S[row, col], T[row]])
     rep = {**report(status), "signal": name}
