@@ -249,11 +249,9 @@ def figures(runs_323, coarse, modes_323, runs_322, modes_322, folder="docs/img")
         ax.set_ylim(1e-11, 50)
         ax.grid(alpha=0.3, which="both")
     axes[1].legend(fontsize=7, loc="center right")
-    axes[-1].set_xlabel("time (s); peak-to-peak in 1-s windows, RK8 at 2 ms")
-    fig.suptitle("3.2.3: contact-force ring, exact feed-forward against the shortcut")
-    fig.tight_layout()
-    fig.savefig(f"{folder}/spring-modes-3.2.3.png", dpi=100)
-    plt.close(fig)
+    _finish(fig, axes, "time (s); peak-to-peak in 1-s windows, RK8 at 2 ms",
+            "3.2.3: contact-force ring, exact feed-forward against the shortcut",
+            f"{folder}/spring-modes-3.2.3.png")
 
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.5), sharex=True)
     for c, ax in enumerate(axes):
@@ -276,10 +274,18 @@ def figures(runs_323, coarse, modes_323, runs_322, modes_322, folder="docs/img")
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=7, ncol=3, loc="lower left")
     axes[1].legend(fontsize=7, loc="lower left")
-    axes[-1].set_xlabel("time (s); 1-s windows, agent 1 lines, agent 2 circles, RK8 at 2 ms")
-    fig.suptitle("3.2.2: contact-force errors against the length L of (2.16)")
+    _finish(fig, axes, "time (s); 1-s windows, agent 1 lines, agent 2 circles, RK8 at 2 ms",
+            "3.2.2: contact-force errors against the length L of (2.16)",
+            f"{folder}/spring-modes-3.2.2-length.png")
+
+
+def _finish(fig, axes, xlabel, title, path):
+    import matplotlib.pyplot as plt
+
+    axes[-1].set_xlabel(xlabel)
+    fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(f"{folder}/spring-modes-3.2.2-length.png", dpi=100)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
 
 
