@@ -62,6 +62,19 @@ def _components(name: str) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- pandas
+
+def scalar_series(traj):
+    """Each scalar component of each signal: (column name such as ``f[2].y``, signal, agent
+    from 1 or None, component label, unit, values (K,)), the columns of the wide table."""
+    for name, arr in traj.signals.items():
+        unit, labels = registry.info(name).unit, _components(name)
+        agents = range(1, arr.shape[1] + 1) if name in registry.AGENT_NAMES else [None]
+        flat = arr.reshape(arr.shape[0], len(agents), len(labels))
+        for i, agent in enumerate(agents):
+            for j, comp in enumerate(labels):
+                col = name + (f"[{agent}]" if agent else "") + (f".{comp}" if comp else "")
+                yield col, name, agent, comp, unit, flat[:, i, j]
+
 def to_pandas(traj, form: str = "wide"):
     """The signals as a pandas DataFrame, units in ``df.attrs["units"]``.
 
@@ -74,16 +87,9 @@ def to_pandas(traj, form: str = "wide"):
     if form not in ("wide", "long"):
         raise ValueError(f"form: 'wide' or 'long', got {form!r}")
     columns, units = {"t": traj.t}, {"t": "s"}
-    rows = []
-    for name, arr in traj.signals.items():
-        unit, labels = registry.info(name).unit, _components(name)
-        agents = range(1, arr.shape[1] + 1) if name in registry.AGENT_NAMES else [None]
-        flat = arr.reshape(arr.shape[0], len(agents), len(labels))
-        for i, agent in enumerate(agents):
-            for j, comp in enumerate(labels):
-                col = name + (f"[{agent}]" if agent else "") + (f".{comp}" if comp else "")
-                columns[col], units[col] = flat[:, i, j], unit
-                rows.append((name, agent, comp, unit, flat[:, i, j]))
+    rows = list(scalar_series(traj))
+    for col, _, _, _, unit, values in rows:
+        columns[col], units[col] = values, unit
     if form == "wide":
         df = pd.DataFrame(columns)
         df.attrs["units"] = units
@@ -91,11 +97,11 @@ def to_pandas(traj, form: str = "wide"):
         K = traj.t.size
         df = pd.DataFrame({
             "t": np.tile(traj.t, len(rows)),
-            "signal": pd.Categorical(np.repeat([r[0] for r in rows], K)),
-            "agent": pd.array(np.repeat([r[1] for r in rows], K), dtype="Int64"),
-            "component": pd.Categorical(np.repeat([r[2] for r in rows], K)),
-            "value": np.concatenate([r[4] for r in rows]) if rows else np.empty(0),
-            "unit": pd.Categorical(np.repeat([r[3] for r in rows], K)),
+            "signal": pd.Categorical(np.repeat([r[1] for r in rows], K)),
+            "agent": pd.array(np.repeat([r[2] for r in rows], K), dtype="Int64"),
+            "component": pd.Categorical(np.repeat([r[3] for r in rows], K)),
+            "value": np.concatenate([r[5] for r in rows]) if rows else np.empty(0),
+            "unit": pd.Categorical(np.repeat([r[4] for r in rows], K)),
         })
         df.attrs["units"] = {name: registry.info(name).unit for name in traj.signals}
     df.attrs["scenario"] = traj.meta.get("scenario", {}).get("name", "unnamed")

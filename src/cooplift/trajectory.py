@@ -89,13 +89,11 @@ class Trajectory:
 
     def to_csv(self, path: str | Path) -> Path:
         """One row per output time, one column per scalar component (``f[2].y``)."""
+        from .export import scalar_series  # noqa: PLC0415 (export reads trajectories)
+
         path = Path(path)
-        cols, names = [self.t], ["t"]
-        for name, arr in self.signals.items():
-            a = arr.reshape(arr.shape[0], -1)
-            for j in range(a.shape[1]):
-                cols.append(a[:, j])
-                names.append(f"{name}[{_label(arr.shape[1:], j)}]" if a.shape[1] > 1 else name)
+        series = list(scalar_series(self))
+        names, cols = ["t", *(s[0] for s in series)], [self.t, *(s[-1] for s in series)]
         with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(names)
@@ -138,10 +136,6 @@ class Trajectory:
 
             path = Path(tempfile.mkdtemp(prefix="cooplift-view-")) / "view.html"
         return write_view(self, path, **options)
-
-
-def _label(shape, j):
-    return ",".join(str(k) for k in np.unravel_index(j, shape))
 
 
 def _jsonable(o):
