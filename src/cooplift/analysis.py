@@ -66,16 +66,23 @@ def check_claims(traj) -> list[dict]:
     return [check_claim(traj, c) for c in claims]
 
 
-def settling_time(t: np.ndarray, x: np.ndarray, target, band: float) -> float:
-    """First time after which ``|x - target| <= band`` holds for good (inf if never)."""
+def settling_time(t: np.ndarray, x: np.ndarray, target, band: float,
+                  interpolate: bool = False) -> float:
+    """First time after which ``|x - target| <= band`` holds for good (inf if never): the
+    first sample inside, or with ``interpolate`` the crossing between the last sample
+    outside and the next, interpolated in log (the deviation decays exponentially there)."""
     dev = np.abs(np.asarray(x) - target)
     dev = dev.reshape(dev.shape[0], -1).max(axis=1)
     outside = np.nonzero(dev > band)[0]
     if outside.size == 0:
         return float(t[0])
-    if outside[-1] == len(t) - 1:
+    k = outside[-1]
+    if k == len(t) - 1:
         return float("inf")
-    return float(t[outside[-1] + 1])
+    a, b = dev[k], dev[k + 1]
+    if interpolate and 0 < b < a:
+        return float(t[k] + np.log(a / band) / np.log(a / b) * (t[k + 1] - t[k]))
+    return float(t[k + 1])
 
 
 def max_increase(x: np.ndarray) -> float:

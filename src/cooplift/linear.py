@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import integrate
+from .analysis import settling_time
 from .assembly import build, state_layout
 from .equilibrium import (NotAnEquilibrium, constraint_normals, equilibrium,
                           relative_residual, translations)
@@ -359,23 +360,11 @@ def _inputs(lin, p, layout, t, y):
 
 def measured_settling(t, x, fraction=0.01, final=None):
     """Last time |x - x_final| exceeds ``fraction`` of its largest value (x: (K,) or (K, ...),
-    max over the rest), x_final the last sample unless given."""
+    max over the rest), x_final the last sample unless given; the crossing interpolated."""
     x = np.asarray(x, dtype=float).reshape(len(t), -1)
     final = x[-1] if final is None else np.asarray(final, dtype=float).ravel()
     dev = np.abs(x - final).max(axis=1)
-    band = fraction * dev.max()
-    out = np.nonzero(dev > band)[0]
-    if out.size == 0:
-        return float(t[0])
-    if out[-1] == len(t) - 1:
-        return float("inf")
-    # interpolate the crossing in log: dev decays exponentially near it
-    k = out[-1]
-    a, b = dev[k], dev[k + 1]
-    if b > 0 and a > b:
-        s = math.log(a / band) / math.log(a / b)
-        return float(t[k] + s * (t[k + 1] - t[k]))
-    return float(t[k + 1])
+    return settling_time(t, dev, 0.0, fraction * dev.max(), interpolate=True)
 
 
 def perturbed_run(lin: Linearization, duration: float, amplitude: float = 1e-4,
