@@ -125,8 +125,8 @@ SETPOINT_RULES = [
     ("thesis/4.2.5", {"agents[0].squeeze": [2.0, 0.0, 1.0], "agents[1].squeeze": [-1.0, 0.0,
                                                                                    -0.5],
                       "agents[2].squeeze": [-1.0, 0.0, -0.5]},
-     "agents.squeeze: the z components must be 0: the force law gives each agent the lift share "
-     "f_z^d = s(t) M_c g / N (3.2); found 1 N"),
+     "agents.squeeze: the z components must be 0: the force law gives each agent its lift "
+     "f_z^d = s(t) M_hat_i g (4.3); found 1 N"),
     ("thesis/3.2.2", {"agents[0].squeeze": [0.0, 3.0, 0.0]},
      "agents.squeeze: x and y components must sum to zero over the agents at all times (3.3), "
      "largest sum 3 N"),

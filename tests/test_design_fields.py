@@ -1,6 +1,7 @@
 """What a designer states in a scenario (issue 22, item 4): the printed moment law (5.16)
-beside the frame-consistent one, the desired attitude as a full quaternion, weighted graph
-edges. docs/payload-attitude.md, docs/scenarios.md."""
+beside the frame-consistent one, the desired attitude as a full quaternion, per-agent gains,
+the known-mass law's lifts (weighted graph edges and (4.16)'s separate consensus gain:
+test_graph.py, test_linear.py). docs/payload-attitude.md, docs/scenarios.md."""
 
 import math
 
@@ -138,3 +139,73 @@ def test_full_quaternion_excludes_the_other_forms():
     from cooplift.schema import PayloadAttitude
     with pytest.raises(ValidationError, match="only one"):
         PayloadAttitude(q_d=[1.0, 0.0, 0.0, 0.0], q_v_d=[0.0, 0.0, 0.0])
+
+
+# --------------------------------------------------------------------------------------------
+# per-agent gains and lifts
+
+G_KSPRING = 2.5e4
+
+
+def _axis_spectrum(m, M, k, gammas):
+    """One axis of N agents on springs k to a point payload M, ideal attitude, each with its
+    own velocity gain: m v_i' = -Gamma_i v_i - k z_i, M v_c' = k sum z_i, z_i' = v_i - v_c
+    (deviations; the common position removed). Eigenvalues of that 2N + 1 system."""
+    n = len(gammas)
+    A = np.zeros((2 * n + 1, 2 * n + 1))        # (z_1..z_N, v_1..v_N, v_c)
+    for i, G in enumerate(gammas):
+        A[i, n + i], A[i, 2 * n] = 1.0, -1.0
+        A[n + i, i], A[n + i, n + i] = -k / m, -G / m
+        A[2 * n, i] = k / M
+    return list(np.linalg.eigvals(A))
+
+
+def test_per_agent_gains_give_each_agent_its_own_modes():
+    """3.2.2 with ideal attitude and agents[i].Gamma = diag(G_i) (different per agent and
+    axis): the linearized team's 15 eigenvalues are those of the hand-written chain above,
+    to 1e-6 relative."""
+    from cooplift import linear
+    from test_linear import assert_same_spectrum
+    G1, G2 = [10.0, 12.0, 25.0], [4.0, 6.5, 9.0]
+    sc = cl.load_scenario("thesis/3.2.2", {
+        "attitude.loop": "ideal", "control.velocity": [1.0, 0.0, 0.0],
+        "control.setpoint_shape": [1.0, 0.0, 0.0], "agents[0].squeeze": [0.0, 2.0, 0.0],
+        "agents[1].squeeze": [0.0, -2.0, 0.0], "agents[0].Gamma": G1, "agents[1].Gamma": G2})
+    lin = linear.linearize(sc, at="equilibrium", inputs=False)
+    expected = sum((_axis_spectrum(0.75, 1.5, G_KSPRING, [a, b]) for a, b in zip(G1, G2)), [])
+    assert_same_spectrum(lin.eigenvalues, expected)
+
+
+def test_unequal_lifts_are_what_each_agent_carries():
+    """Known-mass law with agents[].lift = 40 % and 60 % of M_c g: each contact force's
+    vertical part settles at its lift (f_i -> f_i^d, (3.1)), and the team still moves at
+    v^d; the default (equal shares) and lifts of M_c g / N are the same run bit for bit."""
+    base = cl.load_scenario("thesis/3.2.2")
+    W = base.payload.mass * base.simulation.gravity
+    r = cl.simulate(cl.variant(base, {"agents[0].lift": 0.4 * W, "agents[1].lift": 0.6 * W}))
+    assert r.ok
+    np.testing.assert_allclose(r["f"][-1, :, 2], [0.4 * W, 0.6 * W], atol=1e-4)
+    np.testing.assert_allclose(r["v_c"][-1], r["v_d"][-1, 0], atol=1e-4)
+    share = base.payload.mass / 2 * base.simulation.gravity
+    same = cl.simulate(cl.variant(base, {"agents[*].lift": share}))
+    assert np.array_equal(same.states, cl.simulate(base).states)
+
+
+@pytest.mark.parametrize("name, overrides, text", [
+    ("thesis/3.2.2", {"agents[0].lift": 7.0},
+     "agents.1.lift: give every agent's lift or none"),
+    ("thesis/3.2.2", {"agents[*].lift": 7.0},
+     "agents.lift: the lifts must sum to M_c g = 14.715 N (3.2); they sum to 14 N"),
+    ("thesis/4.2.5", {"agents[*].lift": 5.0}, "agents.0.lift: not a gain of control.law = "
+                                              "'consensus'"),
+    ("thesis/4.1.3", {"control.estimation.consensus_gain": 2.0},
+     "control.estimation.consensus_gain: only for control.law = 'consensus' (4.16)"),
+    ("thesis/3.2.2", {"agents[1].K": [1.0, 1.0, 1.0]}, "agents.1.K: not a gain of control.law"),
+    ("thesis/3.2.2", {"agents[1].Gamma": [1.0, -1.0, 1.0]},
+     "agents.1.Gamma: must be positive definite (Gamma_i = Gamma_i^T > 0, (3.1))"),
+])
+def test_bad_agent_gains_are_one_line_naming_the_field(name, overrides, text):
+    with pytest.raises(ScenarioError) as e:
+        cl.load_scenario(name, overrides)
+    msg = str(e.value)
+    assert text in msg and "\n" not in msg, msg

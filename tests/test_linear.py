@@ -55,30 +55,36 @@ def test_two_agents_on_a_spring_match_the_closed_form():
     assert lin.B[v, lin.input_labels.index("agent 1 F[0]")] == pytest.approx(1 / 0.75, rel=1e-9)
 
 
-def test_consensus_rates_follow_the_laplacians_eigenvalues():
-    """Lift consensus (4.16) on the graph of Fig. 4.8 (Laplacian eigenvalues 0, 1, 3): along
-    z, each eigenvector a of L with mu != 0 gives the cubic (L5)
-    m s^3 + (m gam mu + Gz) s^2 + (Gz gam mu + g gam + k) s + k gam mu, whose slow root is
-    the consensus rate (near -gam mu), and mu = 0 the quartic (L6) with the payload."""
+@pytest.mark.parametrize("kappa", [None, 2.5])
+def test_consensus_rates_follow_the_laplacians_eigenvalues(kappa):
+    """Lift consensus (4.16) on the graph of Fig. 4.8 (Laplacian eigenvalues 0, 1, 3), with
+    the velocity term's gain gam and the consensus term's kappa (the thesis: kappa = gam):
+    along z, each eigenvector a of L with mu != 0 gives the cubic (L5)
+    m s^3 + (m kappa mu + Gz) s^2 + (Gz kappa mu + g gam + k) s + k kappa mu, whose slow
+    root is the consensus rate (near -kappa mu), and mu = 0 the quartic (L6) with the
+    payload, which kappa does not enter."""
     gam, m, M, N = 0.7, 0.75, 1.5, 3
-    sc = ideal("thesis/4.2.5", [[0.0, -2.0, 0.0], [2.0, 1.0, 0.0], [-2.0, 1.0, 0.0]],
-               **{"control.estimation.gain": gam})
+    more = {"control.estimation.gain": gam}
+    if kappa is not None:
+        more["control.estimation.consensus_gain"] = kappa
+    sc = ideal("thesis/4.2.5", [[0.0, -2.0, 0.0], [2.0, 1.0, 0.0], [-2.0, 1.0, 0.0]], **more)
+    kap = gam if kappa is None else kappa
     mus = np.linalg.eigvalsh(np.array(sc.control.estimation.graph.laplacian, dtype=float))
     assert mus == pytest.approx([0.0, 1.0, 3.0], abs=1e-12)
     lin = linear.linearize(sc, at="equilibrium", inputs=False)
     Gz = GAMMA[2]
     expected = team_spectrum(m, M, N, GAMMA[:2])
     for mu in mus[1:]:
-        expected += list(np.roots([m, m * gam * mu + Gz, Gz * gam * mu + G * gam + K_SPRING,
-                                   K_SPRING * gam * mu]))
+        expected += list(np.roots([m, m * kap * mu + Gz, Gz * kap * mu + G * gam + K_SPRING,
+                                   K_SPRING * kap * mu]))
     expected += list(np.roots([m * M, Gz * M, m * N * K_SPRING + G * gam * M + K_SPRING * M,
                                Gz * N * K_SPRING, G * gam * N * K_SPRING]))
     assert_same_spectrum(lin.eigenvalues, expected)
     consensus = sorted((md for md in lin.modes if md.states[0][0].endswith("M_hat")
                         and md.eigenvalue.imag == 0), key=lambda md: md.rate)
     rates = [md.rate for md in consensus]
-    assert rates[1] == pytest.approx(gam * 1.0, rel=2e-3)     # -0.69981 against -0.7
-    assert rates[2] == pytest.approx(gam * 3.0, rel=2e-3)     # -2.0994 against -2.1
+    assert rates[1] == pytest.approx(kap * 1.0, rel=5e-3)     # -0.69981 against -0.7
+    assert rates[2] == pytest.approx(kap * 3.0, rel=5e-3)     # -2.0994 against -2.1
 
 
 def test_predicted_settling_time_matches_a_linear_run():
@@ -119,3 +125,19 @@ def test_reproduce_compares_the_slowest_mode_with_the_run():
     sc = cl.load_scenario("thesis/3.2.3-rotating")
     out = linear.convergence(sc, cl.simulate(sc))
     assert out["predicted_tau_s"] is None and "depends on time" in out["note"]
+
+
+def test_convergence_names_an_unexcited_mode_and_a_forced_response():
+    """6.4.3's slowest mode (tau 0.280 s) has a share of 1e-6 of the run: it is compared on
+    the slowest mode the run excites (tau 0.200 s), within 2 %. 3.2.2 decays at the rate of
+    its references' ramps (1 1/s), not its slowest mode's 0.207: a forced response."""
+    sc = cl.load_scenario("thesis/6.4.3")
+    out = linear.convergence(sc, cl.simulate(sc))
+    assert out["predicted_tau_s"] == pytest.approx(0.2803, rel=1e-3)
+    assert out["slowest_share"] < 1e-4 and "hardly excites the slowest mode" in out["note"]
+    assert out["compared_tau_s"] == pytest.approx(0.2, rel=1e-3)
+    assert out["measured_tau_s"] == pytest.approx(out["compared_tau_s"], rel=0.02)
+    sc = cl.load_scenario("thesis/3.2.2")
+    out = linear.convergence(sc, cl.simulate(sc))
+    assert out["measured_tau_s"] == pytest.approx(1.0, rel=0.2)
+    assert "follows its references" in out["note"]

@@ -65,3 +65,17 @@ def test_cli_writes_the_interval_and_the_plot(tmp_path):
     assert data["boundaries"][0] == pytest.approx(0.4241, rel=2e-3)
     assert data["stable_intervals"][0][0] == 0.1 and data["marked"] == [1.0]
     assert (tmp_path / "stability.png").stat().st_size > 1000
+
+
+def test_a_map_on_two_processes_is_the_map_on_one():
+    """Over Gamma x k_Omega on 5.5.3-b, rows scanned in forked workers from the first row's
+    seed find the boundaries the serial scan finds (to the bisection's 1e-4), each on a row
+    of the grid."""
+    sc = cl.load_scenario("thesis/5.5.3-b")
+    args = (sc, "control.Gamma", 0.005, 0.1, "control.payload_attitude.k_Omega", 0.2, 3.0)
+    one, two = (stability.stability_region(*args, points=5, jobs=j) for j in (1, 2))
+    assert len(one.boundaries) == len(two.boundaries) >= 2
+    for (a, ka), (b, kb) in zip(one.boundaries, two.boundaries):
+        assert ka == kb and b == pytest.approx(a, rel=2e-4)
+    np.testing.assert_allclose(one.abscissa, two.abscissa, rtol=1e-6, atol=1e-9)
+    assert {k for _, k in one.boundaries} <= set(one.grid[1].tolist())

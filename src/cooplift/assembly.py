@@ -65,20 +65,25 @@ def params(sc: Scenario) -> Params:
 
 
 def _core(sc: Scenario, layout: Layout) -> Core:
-    n, att = sc.n, sc.attitude
+    n, att, est = sc.n, sc.attitude, sc.control.estimation
     tile = lambda v: np.tile(np.asarray(v, dtype=float), (n, 1))  # noqa: E731
+    K_f = sc.control.K if sc.control.K is not None else np.zeros((3, 3))
+    gain = [a.estimation_gain or est.gain for a in sc.agents]
+    mu = [a.consensus_gain or est.consensus_gain or g for a, g in zip(sc.agents, gain)]
     columns = {
         "m": [a.mass or sc.agent.mass for a in sc.agents],
         "J": [a.inertia or sc.agent.inertia for a in sc.agents],
-        "Gamma": np.tile(np.ravel(sc.control.Gamma), (n, 1)),
+        "Gamma": [np.ravel(a.Gamma or sc.control.Gamma) for a in sc.agents],
         "r": [a.attachment for a in sc.agents],
         "contact_b": np.full(n, sc.contact.stiffness),
         "contact_p": np.full(n, float(contact.LAWS[sc.contact.law][1] or sc.contact.exponent)),
-        "est_gain": np.full(n, sc.control.estimation.gain), "psi_des": np.full(n, att.yaw),
+        "est_gain": gain, "psi_des": np.full(n, att.yaw),
         "cos_psi": np.full(n, np.cos(att.yaw)), "sin_psi": np.full(n, np.sin(att.yaw)),
         "K": tile(att.K), "Kp": tile(att.Kp), "Kd": tile(att.Kd),
-        "K_f": tile(np.ravel(sc.control.K if sc.control.K is not None else np.zeros((3, 3)))),
-        "rho": tile(att.contact_offset)}
+        "K_f": [np.ravel(a.K if a.K is not None else K_f) for a in sc.agents],
+        "rho": tile(att.contact_offset), "lift": sc.lifts(),
+        # 1.0 exactly when the gains are equal: (4.16) as the thesis writes it, bit for bit
+        "cons_ratio": [m / g for m, g in zip(mu, gain)]}
     agent = np.column_stack([np.reshape(np.asarray(columns[name], dtype=float), (n, size))
                              for name, size in AGENT_PARAMS])
     team = n * signals.NS_AGENT

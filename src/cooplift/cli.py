@@ -420,6 +420,8 @@ def stability(scenario: str = typer.Argument(..., help="built-in name (see `list
               param2: Optional[str] = typer.Option(None, "--param2", help="second parameter"),
               range2: Optional[str] = typer.Option(None, "--range2", help="LO:HI"),
               points: int = typer.Option(21, "--points", help="grid points per parameter"),
+              jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="processes for "
+                                                 "the rows of a map (default: every core)"),
               out_dir: Path = typer.Option(..., "--out", help="directory for the results")):
     """Scan the largest real part of the linearized closed loop's eigenvalues over one or two
     parameters; find the boundaries by bisection; write stability.json and stability.png.
@@ -439,7 +441,10 @@ def stability(scenario: str = typer.Argument(..., help="built-in name (see `list
             lo2, hi2 = parse_range(range2, "--range2")
         if points < 3:
             raise StabilityError(f"--points {points}: at least 3")
-        region = stability_region(sc, param, lo, hi, param2, lo2, hi2, points=points)
+        if jobs is not None and jobs < 1:
+            raise StabilityError(f"--jobs {jobs}: at least 1")
+        region = stability_region(sc, param, lo, hi, param2, lo2, hi2, points=points,
+                                  jobs=jobs)
     except (ScenarioError, StabilityError) as e:
         _fail(str(e).splitlines()[0])
     region.write(out_dir)

@@ -10,7 +10,8 @@ from scipy.sparse.csgraph import connected_components
 def laplacian(graph, n: int) -> np.ndarray:
     """Laplacian L of (4.21) of an undirected, connected graph on agents 1..n.
 
-    ``graph`` has one of ``edges`` (pairs of agent numbers from 1), ``adjacency`` or
+    ``graph`` has one of ``edges`` (pairs of agent numbers from 1, with an optional third
+    entry, the edge's weight a_ij > 0; 1 without), ``adjacency`` or
     ``laplacian``. Raises ``ValueError`` naming the rule for a directed or disconnected graph,
     a self-loop, or a node outside 1..n: the consensus proof (4.35)-(4.36) needs L symmetric
     with a null space spanned by 1_N.
@@ -19,13 +20,16 @@ def laplacian(graph, n: int) -> np.ndarray:
         if graph.directed:
             raise ValueError("graph.directed: the consensus law (4.16) needs an undirected graph")
         A = np.zeros((n, n))
-        for i, j in graph.edges:
+        for edge in graph.edges:
+            i, j, a = int(edge[0]), int(edge[1]), edge[2] if len(edge) == 3 else 1.0
             for k in (i, j):
                 if not 1 <= k <= n:
                     raise ValueError(f"graph.edges: node {k} is outside 1..{n}")
             if i == j:
                 raise ValueError(f"graph.edges: self-loop at node {i}")
-            A[i - 1, j - 1] = A[j - 1, i - 1] = 1.0
+            if A[i - 1, j - 1]:
+                raise ValueError(f"graph.edges: edge {i}-{j} is given twice")
+            A[i - 1, j - 1] = A[j - 1, i - 1] = a
         L = np.diag(A.sum(axis=1)) - A
     else:
         field = "adjacency" if graph.adjacency is not None else "laplacian"

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import integrate
+from . import integrate, timelaws
 from .analysis import settling_time
 from .assembly import build, state_layout
 from .equilibrium import (NotAnEquilibrium, constraint_normals, equilibrium,
@@ -397,19 +397,126 @@ def perturbed_run(lin: Linearization, duration: float, amplitude: float = 1e-4,
     return T[:rows] if rows == n_out else np.linspace(lin.t, lin.t + duration, n_out), d
 
 
-def convergence(sc: Scenario, traj) -> dict:
+def _mode_clusters(lin: Linearization, spread: float = 0.05):
+    """The reduced Jacobian's eigenvalues and eigenvectors, and the decaying eigenvalues'
+    indices in clusters of real parts within ``spread`` (relative) of each other, slowest
+    first: a conjugate pair, a repeated eigenvalue, or eigenvalues so close that their own
+    eigenvectors are ill-conditioned while the cluster's invariant subspace is not."""
+    lam, V = np.linalg.eig(lin.J_reduced)
+    tol = max([m.error for m in lin.modes] + [1e-9 * np.abs(lam).max()])
+    neutral = [m.eigenvalue for m in lin.neutral]
+    clusters = []
+    for k in np.argsort(-lam.real):
+        if any(abs(lam[k].real - z.real) <= tol and abs(abs(lam[k].imag) - z.imag) <= tol
+               for z in neutral):
+            continue
+        last = lam[clusters[-1][-1]].real if clusters else None
+        if last is not None and abs(lam[k].real - last) <= spread * abs(last) + tol:
+            clusters[-1].append(k)
+        else:
+            clusters.append([k])
+    return lam, V, clusters
+
+
+def convergence(sc: Scenario, traj, excited: float = 1e-3) -> dict:
     """The slowest mode's predicted convergence beside the run's (``cooplift reproduce``).
 
     Predicted: the slowest mode at the relative equilibrium near the run's end, its time
-    constant and 1 % settling time. Measured: the decay rate of the run's distance d(t) =
-    |Q^T (y(t) - y_eq)| to that equilibrium (reduced coordinates), fitted to log d over the
-    last part of its decay (d from 10 % of its peak down to 1e-9 of it, the last half of
-    that span), and the time d stays below 1 % of its peak. Where the two time constants
-    differ by more than 10 %, ``note`` says why."""
+    constant and 1 % settling time. Measured: the run's state projected on the modes, c(t) =
+    V^-1 Q^T (y(t) - y_eq) (reduced coordinates, unit eigenvectors V), so that the part of
+    the run in a mode's eigenspace decays as exp(Re lambda t) once the run is linear; its
+    rate is fitted to log |V_S c_S(t)| from the time the distance |Q^T (y - y_eq)| is down
+    to 10 % of its peak (the linear regime) until it reaches its rounding floor; S is the
+    mode's cluster of eigenvalues with real parts within 5 % (_mode_clusters). A mode whose
+    share of the distance at that time is below ``excited`` is not excited: the comparison
+    is then made on the slowest mode that is (``compared_mode``), and ``note`` says so.
+    Where the two time constants differ by more than 10 %, ``note`` says why."""
     out = {"predicted_tau_s": None, "measured_tau_s": None, "note": ""}
     if not traj.ok:
         out["note"] = "the run failed: no equilibrium to linearize about"
         return out
+    try:
+        t_eq, y_eq, _ = equilibrium(sc, guess=traj.states[-1], t=float(traj.t[-1]))
+        lin = _linearize_at(sc, build(sc)[0], state_layout(sc), t_eq, y_eq, inputs=False)
+    except (NotAnEquilibrium, ValueError) as e:
+        out["note"] = f"no linearization: {str(e).splitlines()[0]}"
+        return out
+    s = lin.slowest
+    if s is None:
+        out["note"] = "every mode is neutral"
+        return out
+    out.update(mode=s.describe(), eigenvalue=[s.eigenvalue.real, s.eigenvalue.imag],
+               predicted_tau_s=s.time_constant, predicted_settling_1_s=s.settling(0.01),
+               neutral_modes=len(lin.neutral))
+    if s.rate <= 0:
+        out["note"] = "the slowest mode grows: nothing converges"
+        return out
+    Z = (traj.states - y_eq) @ lin.Q
+    d = np.linalg.norm(Z, axis=1)
+    t = traj.t
+    out["measured_settling_1_s"] = measured_settling(t, d, 0.01, final=0.0) - float(t[0])
+    peak = int(np.argmax(d))
+    lo = np.nonzero(d[peak:] <= 0.1 * d[peak])[0]
+    if lo.size == 0:
+        out["note"] = "the run does not decay to 10 % of its peak distance to the equilibrium"
+        return out
+    a = peak + lo[0]
+    lam, V, clusters = _mode_clusters(lin)
+    C = np.linalg.solve(V, Z.T.astype(complex))     # modal coordinates, (modes, K)
+    # the run's part in each cluster's invariant subspace: |V_S c_S(t)|
+    parts = [np.linalg.norm(V[:, g] @ C[g], axis=0) for g in clusters]
+    shares = [float(e[a] / d[a]) for e in parts]
+    first = next((k for k, sh in enumerate(shares) if sh >= excited), None)
+    out["slowest_share"] = shares[0]
+    if first is None:
+        out["note"] = "the run excites no mode above its rounding floor"
+        return out
+    group, e = clusters[first], parts[first]
+    low = a + int(np.argmin(e[a:]))          # the fit ends before the rounding floor
+    keep = np.nonzero(e[a:low + 1] > max(30 * e[low], 1e-9 * e[a]))[0]
+    b = a + (keep[-1] + 1 if keep.size else 0)
+    if b - a < 5:
+        out["note"] = "too few samples in the decay to fit a rate"
+        return out
+    rate = -np.polyfit(t[a:b], np.log(e[a:b]), 1)[0]
+    predicted = -1.0 / lam[group[0]].real     # the cluster's slowest
+    out["measured_tau_s"] = float(1.0 / rate) if rate > 0 else float("inf")
+    out["fit_window_s"] = [float(t[a]), float(t[b - 1])]
+    out["ratio"] = float(out["measured_tau_s"] / predicted)
+    if first > 0:
+        out["compared_mode"] = Mode(lam[group[0]], 0.0, _share(
+            lin.Q @ V[:, group[0]], lin.labels)).describe()
+        out["compared_tau_s"] = float(predicted)
+        out["note"] = (f"the run hardly excites the slowest mode (its share of the distance "
+                       f"is {shares[0]:.1e} when the run is linear): measured on the slowest "
+                       f"mode it excites, tau {predicted:.4g} s")
+    if abs(out["ratio"] - 1) > 0.1:
+        forcing = _reference_rate(sc, t[a:b])
+        if forcing is not None and abs(forcing * out["measured_tau_s"] - 1) <= 0.25:
+            why = (f"the run follows its references, which approach their final values at "
+                   f"{forcing:.3g} 1/s over the fit, not the mode (a forced response)")
+        elif out["ratio"] < 0.9:
+            why = "faster than the mode: its part of the run is not yet linear over the fit"
+        else:
+            why = ("slower than the mode: the run is not yet in the linear regime over the "
+                   "fit (nonlinear, or forced by the references)")
+        out["note"] = (out["note"] + "; " if out["note"] else "") + why
+    return out
+
+
+def _reference_rate(sc: Scenario, t: np.ndarray) -> float | None:
+    """The slowest rate at which the scenario's references (v^d, s(t), the squeezes) approach
+    their final values over times ``t``, fitted to the log of their distance to them; None
+    if they are constant there or do not settle."""
+    rates = []
+    for terms in [sc.control.velocity, sc.control.setpoint_shape] + [a.squeeze for a in
+                                                                    sc.agents]:
+        rows = [x.row() for x in terms]
+        r = np.linalg.norm(timelaws.values(rows, t) - timelaws.final_value(rows), axis=1)
+        if np.all(np.isfinite(r)) and np.all(r > 0) and r.size >= 5:
+            rates.append(-np.polyfit(t, np.log(r), 1)[0])
+    rates = [x for x in rates if x > 0]
+    return float(min(rates)) if rates else None
     try:
         t_eq, y_eq, _ = equilibrium(sc, guess=traj.states[-1], t=float(traj.t[-1]))
         lin = _linearize_at(sc, build(sc)[0], state_layout(sc), t_eq, y_eq, inputs=False)

@@ -18,10 +18,11 @@ from .signals import offsets
 #: every agent's numbers from one object instead of a dozen).
 AGENT_PARAMS = (("m", 1), ("J", 3), ("Gamma", 9), ("r", 3), ("contact_b", 1),
                 ("contact_p", 1), ("est_gain", 1), ("psi_des", 1), ("cos_psi", 1),
-                ("sin_psi", 1), ("K", 3), ("Kp", 3), ("Kd", 3), ("K_f", 9), ("rho", 3))
+                ("sin_psi", 1), ("K", 3), ("Kp", 3), ("Kd", 3), ("K_f", 9), ("rho", 3),
+                ("lift", 1), ("cons_ratio", 1))
 AGENT_PARAM_OFFSET, NP_AGENT = offsets(AGENT_PARAMS)
 (P_M, P_J, P_GAMMA, P_R, P_CB, P_CP, P_GAIN, P_PSI, P_CPSI, P_SPSI, P_K, P_KP, P_KD, P_KF,
- P_RHO) = (AGENT_PARAM_OFFSET[k] for k, _ in AGENT_PARAMS)
+ P_RHO, P_LIFT, P_CRATIO) = (AGENT_PARAM_OFFSET[k] for k, _ in AGENT_PARAMS)
 
 class Core(NamedTuple):
     """The team: always present."""
@@ -41,7 +42,8 @@ class Core(NamedTuple):
     #   m (kg), J = Ix, Iy, Iz (kg m^2), Gamma of (3.1) row by row (N s/m), r_i (m),
     #   contact-law b (k for a linear spring) and p, gamma_i of (4.1) or lambda_i of (4.16),
     #   psi_des (rad) with its cosine and sine, PD gains K, Kp, Kd of (2.16), K_i of (5.19),
-    #   contact offset rho_i (5.14)
+    #   contact offset rho_i (5.14), the known-mass lift f_z^d / s(t) (N, (3.2)), the ratio
+    #   of (4.16)'s consensus gain to lambda_i
     refs: np.ndarray          # every reference term (v^d, setpoint shape s(t) in its x
     #                           component, squeeze setpoints), each row naming its signal block
     #                           (references.evaluate_into)

@@ -113,8 +113,10 @@ def _convergence_table(results) -> str:
         return ""
     return ("<h2>Predicted against measured convergence</h2><p>Slowest mode of the closed "
             "loop linearized at the equilibrium near each run's end; its time constant "
-            "beside the decay fitted to the run's distance to that equilibrium, and the 1 % "
-            "settling times (predicted: ln 100 tau; measured: of that distance).</p><table>"
+            "beside the decay fitted to the run's part in that mode (or, where the run "
+            "hardly excites it, in the slowest mode it does), and the 1 % settling times "
+            "(predicted: ln 100 tau; measured: of the run's distance to the equilibrium)."
+            "</p><table>"
             "<tr><th>experiment</th><th>slowest mode</th><th>tau predicted (s)</th>"
             "<th>tau measured (s)</th><th>1 % predicted (s)</th><th>1 % measured (s)</th>"
             "<th>where they differ by more than 10 %</th></tr>" + "".join(rows) + "</table>")

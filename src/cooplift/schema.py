@@ -254,13 +254,24 @@ class Contact(_Model):
 
 
 class Graph(_Model):
-    """Communication graph of the consensus law: an edge list (agents numbered from 1), an
-    adjacency matrix or a Laplacian (4.21). It must be undirected and connected (4.2.1)."""
+    """Communication graph of the consensus law: an edge list (agents numbered from 1, each
+    edge [i, j] of weight 1 or [i, j, w] of weight w > 0), an adjacency matrix or a Laplacian
+    (4.21). It must be undirected and connected (4.2.1)."""
 
-    edges: Optional[list[Annotated[list[int], Field(min_length=2, max_length=2)]]] = None
+    edges: Optional[list[Annotated[list[float], Field(min_length=2, max_length=3)]]] = None
     directed: bool = False
     adjacency: Optional[list[list[float]]] = None
     laplacian: Optional[list[list[float]]] = None
+
+    @field_validator("edges")
+    @classmethod
+    def _edges(cls, v):
+        for e in v or []:
+            if e[0] != int(e[0]) or e[1] != int(e[1]):
+                raise ValueError(f"edge {e}: agents are numbered by integers from 1")
+            if len(e) == 3 and not e[2] > 0:
+                raise ValueError(f"edge {e}: the weight must be positive")
+        return v
 
     @model_validator(mode="after")
     def _one(self):
@@ -271,7 +282,10 @@ class Graph(_Model):
 
 
 class Estimation(_Model):
-    gain: Pos = 1.0                 # gamma_i of (4.1), lambda_i of (4.16)
+    gain: Pos = 1.0                 # gamma_i of (4.1), lambda_i of (4.16) (kg s/m)
+    # the consensus term's gain (1/s per unit edge weight) in (4.16) apart from the velocity
+    # term's; unset: the same lambda_i, as the thesis has it
+    consensus_gain: Optional[Pos] = None
     sign: Literal["proof", "printed"] = "proof"
     graph: Optional[Graph] = None
 
@@ -481,12 +495,31 @@ class Agent(_Model):
     inertia: Optional[Annotated[list[Pos], Field(min_length=3, max_length=3)]] = None
     attachment: Vec3                              # r_i (m)
     squeeze: Annotated[Reference, Field(default_factory=list)]
+    # this agent's own gains, in place of the team's control.Gamma, control.K,
+    # control.estimation.gain and consensus_gain
+    Gamma: Optional[list] = None
+    K: Optional[list] = None
+    estimation_gain: Optional[Pos] = None
+    consensus_gain: Optional[Pos] = None
+    # known-mass law: this agent's lift f_z^d = s(t) lift (N) in place of the equal share
+    # M_c g / N of (3.2); every agent's or none, summing to M_c g
+    lift: Optional[Pos] = None
     mass_estimate: Annotated[float, Field(ge=0)] = 0.0   # M_hat_i(0) (kg)
     euler: Vec3 = [0.0, 0.0, 0.0]                 # initial (phi, theta, psi) (rad)
     q0: Optional[Annotated[list[float], Field(min_length=8, max_length=8)]] = None  # Ch. 6
 
     _refs = field_validator("squeeze", mode="before",
                             json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
+
+    @field_validator("Gamma")
+    @classmethod
+    def _gamma(cls, v):
+        return None if v is None else _matrix3(v, "Gamma_i = Gamma_i^T > 0, (3.1)").tolist()
+
+    @field_validator("K")
+    @classmethod
+    def _gain(cls, v):
+        return None if v is None else _matrix3(v, "K_i = K_i^T > 0, (5.19)").tolist()
 
     @field_validator("attachment")
     @classmethod
@@ -739,6 +772,7 @@ class Scenario(_Model):
         if rigid and [t.row() for t in shape] != [Term(value=[1.0, 0.0, 0.0]).row()]:
             raise ValueError("control.setpoint_shape: law = 'attitude' sets f^d by (5.21); "
                              "the shape applies to the point-mass laws only")
+        self._check_agent_gains()
         findings = self.setpoint_findings()
         if findings and not self.control.allow_unbalanced_setpoints:
             raise ValueError(f"{findings[0]} (control.allow_unbalanced_setpoints = true runs "
@@ -761,6 +795,33 @@ class Scenario(_Model):
             if isinstance(c.agent, int) and c.agent > n:
                 raise ValueError(f"claims: agent {c.agent} of claim '{c.name}' is not in 1..{n}")
         return self
+
+    def _check_agent_gains(self):
+        """Per-agent gains and lifts only where the law has them; lifts for all or none."""
+        uses = {"K": self.control.law == "attitude",
+                "estimation_gain": self.control.law in ("adaptive", "consensus"),
+                "consensus_gain": self.control.law == "consensus",
+                "lift": self.control.law == "known"}
+        for i, a in enumerate(self.agents):
+            for name, used in uses.items():
+                if getattr(a, name) is not None and not used:
+                    raise ValueError(f"agents.{i}.{name}: not a gain of control.law = "
+                                     f"'{self.control.law}'")
+        if self.control.estimation.consensus_gain is not None and self.control.law != "consensus":
+            raise ValueError("control.estimation.consensus_gain: only for control.law = "
+                             "'consensus' (4.16)")
+        given = [a.lift is not None for a in self.agents]
+        if any(given) and not all(given):
+            raise ValueError(f"agents.{given.index(False)}.lift: give every agent's lift or "
+                             "none (none: the equal share M_c g / N)")
+
+    def lifts(self) -> np.ndarray:
+        """Each agent's lift f_z^d / s(t) of the known-mass law (N): as given, or the equal
+        share M_c g / N (3.2)."""
+        if self.agents[0].lift is not None:
+            return np.array([a.lift for a in self.agents], dtype=float)
+        return np.full(len(self.agents), self.payload.mass / len(self.agents)
+                       * self.simulation.gravity)
 
     def setpoint_findings(self) -> list[str]:
         """The force setpoints' contradictions of what the law assumes, one line each: the
@@ -790,14 +851,20 @@ class Scenario(_Model):
                        f"at all times (3.3), largest sum {total[:2].max():.3g} N")
         z = np.abs(s[:, :, 2]).max()
         if z > 0:
+            lift = ("s(t) M_c g / N (3.2), or s(t) agents[].lift" if self.control.law == "known"
+                    else "s(t) M_hat_i g (4.3)")
             out.append("agents.squeeze: the z components must be 0: the force law gives each "
-                       f"agent the lift share f_z^d = s(t) M_c g / N (3.2); found {z:.3g} N")
+                       f"agent its lift f_z^d = {lift}; found {z:.3g} N")
         s_inf = timelaws.final_value([t.row() for t in self.control.setpoint_shape])[0]
         found = ("it oscillates or grows without end" if np.isnan(s_inf) else
                  f"it settles at {s_inf:.6g}")
         if self.control.law == "known" and not abs(s_inf - 1.0) <= 1e-9:
             out.append("control.setpoint_shape: the known-mass law needs sum_i f_z^d = M_c g "
                        f"(3.2), a shape s(t) that settles at 1; {found}")
+        weight = self.payload.mass * self.simulation.gravity
+        if self.control.law == "known" and not abs(self.lifts().sum() - weight) <= 1e-9 * weight:
+            out.append(f"agents.lift: the lifts must sum to M_c g = {weight:.6g} N (3.2); they "
+                       f"sum to {self.lifts().sum():.6g} N")
         if self.control.law != "known" and not s_inf > 0:
             out.append("control.setpoint_shape: with an estimated mass f_z^d = s(t) M_hat_i g "
                        "(4.3) carries the payload only if s(t) settles at a positive value; "

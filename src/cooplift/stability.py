@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -250,12 +253,13 @@ def _bisect(f, a, b, fa, fb, rtol):
 def stability_region(sc: Scenario, param: str, lo: float, hi: float,
                      param2: str | None = None, lo2: float | None = None,
                      hi2: float | None = None, points: int = 21, log: bool | None = None,
-                     rtol: float = 1e-4) -> Region:
+                     rtol: float = 1e-4, jobs: int = 1) -> Region:
     """Largest real part of the eigenvalues of the linearized closed loop (linear.linearize,
     neutral modes left out) over ``param`` in [lo, hi] (and ``param2`` in [lo2, hi2]) on a
     grid of ``points`` per parameter (geometric where ``log``: default when 0 < lo, hi / lo
     >= 10), and the boundaries where it changes sign, by bisection to ``rtol`` (relative).
-    One parameter: the stable intervals too; two: boundary points along param's rows.
+    One parameter: the stable intervals too; two: boundary points along param's rows, the
+    rows scanned on ``jobs`` processes (None: every core; `cooplift stability` uses every core).
     StabilityError for a path that does not exist or is not numeric, an empty or reversed
     range, a value the schema refuses, or no equilibrium."""
     check_range(lo, hi, f"{param} range")
@@ -277,36 +281,8 @@ def stability_region(sc: Scenario, param: str, lo: float, hi: float,
     point.scenario([r[0] for r in ranges])   # both ends valid before the scan
     point.scenario([r[1] for r in ranges])
 
-    def scan_row(fixed=None):
-        at = (lambda x: (x,)) if fixed is None else (lambda x: (x, fixed))
-        n = len(grids[0])
-        own = marked[0]
-        order = sorted(range(n), key=lambda k: abs(k - n // 2))
-        if own is not None and grids[0][0] <= own <= grids[0][-1]:
-            order.sort(key=lambda k: abs(grids[0][k] - own))
-        start = order[0]
-        if point.guess is None:
-            seeded = point.seed([at(grids[0][j]) for j in order])
-            start = next(k for k in order if at(grids[0][k]) == seeded)
-        vals = [None] * n
-        seed_y = point.guess
-        for ks in (range(start, n), range(start - 1, -1, -1)):
-            guess = seed_y
-            for k in ks:
-                vals[k] = point(at(grids[0][k]), guess)
-                guess = vals[k][1]
-        found, crit = [], []
-        for k in range(n - 1):
-            if (vals[k][0] < 0) != (vals[k + 1][0] < 0):
-                f = (lambda c, g: point(at(c), g))
-                b, fa, fb = _bisect(f, grids[0][k], grids[0][k + 1], vals[k], vals[k + 1], rtol)
-                found.append(float(b))
-                crit.append(fb[2] if fb[0] >= 0 else fa[2])
-        point.guess = vals[start][1]
-        return np.array([v[0] for v in vals]), found, crit
-
     if param2 is None:
-        a, found, crit = scan_row()
+        a, found, crit = _scan_row(point, grids[0], marked[0], rtol)
         edges = [float(grids[0][0])] + found + [float(grids[0][-1])]
         intervals = []
         for k in range(len(edges) - 1):
@@ -314,10 +290,60 @@ def stability_region(sc: Scenario, param: str, lo: float, hi: float,
             if point((mid,), None)[0] < 0:
                 intervals.append([edges[k], edges[k + 1]])
         return Region(sc.name, paths, ranges, marked, [grids[0]], a, found, intervals, crit)
+    # the first row seeds the equilibria; the others start from its seed, in batches of rows
+    # on ``jobs`` forked processes (which inherit the compiled kernel; forking, unlike a
+    # spawn, does not re-run the caller's script)
+    first = _scan_row(point, grids[0], marked[0], rtol, grids[1][0])
+    tasks = [(sc, paths, currents, ranges, point.guess, grids[0], marked[0], rtol, v2)
+             for v2 in grids[1][1:]]
+    jobs = min(jobs or os.cpu_count() or 1, len(tasks))
+    if jobs > 1 and "fork" in multiprocessing.get_all_start_methods():
+        with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            rest = list(pool.map(_row_task, tasks, chunksize=-(-len(tasks) // jobs)))
+    else:
+        rest = [_row_task(task) for task in tasks]
     rows, bounds, crits = [], [], []
-    for v2 in grids[1]:
-        a, found, crit = scan_row(v2)
+    for v2, (a, found, crit) in zip(grids[1], [first] + rest):
         rows.append(a)
         bounds += [(b, float(v2)) for b in found]
         crits += crit
     return Region(sc.name, paths, ranges, marked, grids, np.array(rows), bounds, [], crits)
+
+
+def _scan_row(point, grid, own, rtol, fixed=None):
+    """Abscissa along ``grid`` (the first parameter; the second at ``fixed``), continued
+    outward from the scenario's own value (or the middle), and the boundaries bisected in
+    each sign change with their critical modes."""
+    at = (lambda x: (x,)) if fixed is None else (lambda x: (x, fixed))
+    n = len(grid)
+    order = sorted(range(n), key=lambda k: abs(k - n // 2))
+    if own is not None and grid[0] <= own <= grid[-1]:
+        order.sort(key=lambda k: abs(grid[k] - own))
+    start = order[0]
+    if point.guess is None:
+        seeded = point.seed([at(grid[j]) for j in order])
+        start = next(k for k in order if at(grid[k]) == seeded)
+    vals = [None] * n
+    seed_y = point.guess
+    for ks in (range(start, n), range(start - 1, -1, -1)):
+        guess = seed_y
+        for k in ks:
+            vals[k] = point(at(grid[k]), guess)
+            guess = vals[k][1]
+    found, crit = [], []
+    for k in range(n - 1):
+        if (vals[k][0] < 0) != (vals[k + 1][0] < 0):
+            b, fa, fb = _bisect(lambda c, g: point(at(c), g), grid[k], grid[k + 1], vals[k],
+                                vals[k + 1], rtol)
+            found.append(float(b))
+            crit.append(fb[2] if fb[0] >= 0 else fa[2])
+    point.guess = vals[start][1]
+    return np.array([v[0] for v in vals]), found, crit
+
+
+def _row_task(task):
+    """One row of a map, in a worker process: :func:`_scan_row` from the seed ``guess``."""
+    sc, paths, currents, ranges, guess, grid, own, rtol, fixed = task
+    point = _Point(sc, paths, currents, ranges)
+    point.guess = guess
+    return _scan_row(point, grid, own, rtol, fixed)

@@ -41,7 +41,7 @@ from .jit import inline
 from .models import contact
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
-from .params import P_CB, P_CP, P_GAIN, P_M, Core
+from .params import P_CB, P_CP, P_GAIN, P_LIFT, P_M, Core
 from .signals import G_SH, G_V1, G_V2, G_VD, NS_AGENT, S_SQ, S_Z
 from .state import MHAT, V, VC
 from .vec3 import get3
@@ -127,8 +127,10 @@ def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, l
 def lyapunov(y, sig, core, adaptive, arms):
     """Lyapunov functions along the run: V of (3.13) (= V_1 of (4.7), (4.27)) and V_2.
 
-    V is taken about the true setpoint f_i^d = squeeze_i + s(t) M_c g / N e3; V_2 is (4.12)
-    with Lambda_i = g / gamma_i, and (4.34) for the consensus law, about M_c / N.
+    V is taken about the true setpoint f_i^d = squeeze_i + s(t) lift_i e3 (the known-mass
+    lift, M_c g / N unless agents[].lift is given); V_2 is (4.12) with Lambda_i = g / gamma_i,
+    and (4.34) for the consensus law, about M_c / N (it decreases when every agent's
+    consensus gain is the same multiple of its lambda_i, as in (4.16)).
     """
     n, g, A = core.n, core.g, core.agent
     share = core.M_c / n
@@ -139,7 +141,7 @@ def lyapunov(y, sig, core, adaptive, arms):
     for i in range(n):
         o = i * NS_AGENT
         z = get3(sig, o + S_Z)
-        f_true = (sig[o + S_SQ], sig[o + S_SQ + 1], sig[o + S_SQ + 2] + s * share * g)
+        f_true = (sig[o + S_SQ], sig[o + S_SQ + 1], sig[o + S_SQ + 2] + s * A[i, P_LIFT])
         kind, b, q = core.contact_kind, A[i, P_CB], A[i, P_CP]
         z_d = contact.deformation(kind, b, q, f_true)
         V1 += contact.potential(kind, b, q, z) - contact.potential(kind, b, q, z_d)

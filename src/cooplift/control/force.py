@@ -39,15 +39,17 @@ def commanded_force(Gamma, v, v_d, f_d, m, g):
 
 
 @jit
-def mass_estimate_rate(gain, sign, xi_z, consensus):
-    """Rate of agent i's payload-mass estimate, ``gain (sign xi_z - (L M_hat)_i)``.
+def mass_estimate_rate(gain, sign, xi_z, ratio, consensus):
+    """Rate of agent i's payload-mass estimate, ``lambda_i sign xi_z - mu_i (L M_hat)_i``,
+    with the consensus gain mu_i = ratio lambda_i.
 
     ``xi_z = (x_i' - v^d)^T e3`` and ``consensus = (L M_hat)_i`` with L the graph Laplacian
     (4.21). With sign = -1 and no graph this is the adaptive law (4.1) with the sign its proof
     (4.14) needs (the thesis prints +gamma, which diverges: docs/thesis-notes.md); with the
-    graph it is the lift-consensus law (4.16), since sum_{j in N_i} (M_j - M_i) = -(L M)_i.
+    graph it is the lift-consensus law (4.16), since sum_{j in N_i} (M_j - M_i) = -(L M)_i,
+    which has mu_i = lambda_i (ratio 1, and then these are its bits).
     """
-    return gain * (sign * xi_z - consensus)
+    return gain * (sign * xi_z - ratio * consensus)
 
 
 @jit

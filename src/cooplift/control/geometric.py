@@ -37,12 +37,12 @@ import numpy as np
 from cooplift import disturbances as dist
 from cooplift import sensing as sense
 from cooplift import vec3 as v3
-from cooplift.control.force import commanded_force, consensus
+from cooplift.control.force import commanded_force, consensus, mass_estimate_rate
 from cooplift.control.laws import log_command
 from cooplift.geometry import R_to_euler
 from cooplift.jit import inline, jit
 from cooplift.models import contact
-from cooplift.params import P_CB, P_CP, P_GAIN, P_GAMMA, P_J, P_M
+from cooplift.params import P_CB, P_CP, P_CRATIO, P_GAIN, P_GAMMA, P_J, P_M
 from cooplift.plant import acceleration
 from cooplift.signals import (G_SH, G_VD, NS_AGENT, S_FRE, S_MH1, S_OMD, S_RD1, S_RD2, S_SQ,
                               S_Z)
@@ -323,8 +323,9 @@ def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hoo
     # adaptive estimate the lift's second derivative is g times that of M_hat.
     lift2 = 0.0
     if adaptive is not None:
-        lift2 = g * A[i, P_GAIN] * (adaptive.sign * (a[2] - v_d1[2])
-                                    - consensus(adaptive, t, sig, S_MH1, NS_AGENT, i))
+        lift2 = g * mass_estimate_rate(A[i, P_GAIN], adaptive.sign, a[2] - v_d1[2],
+                                       A[i, P_CRATIO],
+                                       consensus(adaptive, t, sig, S_MH1, NS_AGENT, i))
     sq2 = get3(sig, o + S_SQ + 6)
     s, s1, s2 = sig[tb + G_SH], sig[tb + G_SH + 3], sig[tb + G_SH + 6]
     f_d2 = (sq2[0], sq2[1], sq2[2] + s2 * lift + 2.0 * s1 * lift1 + s * lift2)

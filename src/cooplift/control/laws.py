@@ -22,7 +22,7 @@ from ..geometry import psi_thesis, quat_rot
 from ..jit import inline
 from ..models import contact
 from ..models.rigid_payload import angular_accelerations
-from ..params import P_CB, P_CP, P_GAIN, P_GAMMA, P_KF, P_M, P_R
+from ..params import P_CB, P_CP, P_CRATIO, P_GAIN, P_GAMMA, P_KF, P_LIFT, P_M, P_R
 from ..signals import (G_AC, G_OMC1, G_QVE, G_SH, G_T, G_VD, G_XIC, NS_AGENT, S_EULD,
                        S_EULD1, S_EULE, S_F, S_F1, S_FC, S_FC1, S_FD, S_FD1, S_FD2, S_FE, S_FM,
                        S_FRE, S_MH, S_MH1, S_PSI, S_RD, S_SAT, S_SQ, S_TAU, S_VM, S_XI, S_XIF,
@@ -60,7 +60,7 @@ def team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks):
                     hooks[dist.D_LEVANT], u, rates + k))
         put3(sig, o + S_VM, vm)
         if adaptive is not None:   # (4.1)/(4.16)
-            dM = mass_estimate_rate(A[i, P_GAIN], adaptive.sign, vm[2] - v_d[2],
+            dM = mass_estimate_rate(A[i, P_GAIN], adaptive.sign, vm[2] - v_d[2], A[i, P_CRATIO],
                                     consensus(adaptive, t, y, core.control_at + MHAT, core.nc, i))
             sig[o + S_MH1] = dM
             u[rates + c + MHAT] = dM
@@ -131,12 +131,12 @@ def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks):
 
 @inline
 def lift(i, y, sig, core, adaptive):
-    """The lift the force law asks of agent i, and its rate: the equal share M_c g / N of
-    (3.2), or M_hat_i g with the estimate (4.3)."""
+    """The lift the force law asks of agent i, and its rate: the known-mass lift (the equal
+    share M_c g / N of (3.2), or agents[i].lift), or M_hat_i g with the estimate (4.3)."""
     if adaptive is not None:
         return (y[core.control_at + i * core.nc + MHAT] * core.g,
                 sig[i * NS_AGENT + S_MH1] * core.g)
-    return core.M_c / core.n * core.g, 0.0
+    return core.agent[i, P_LIFT], 0.0
 
 
 @inline

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import sensing as sense
 from .. import vec3 as v3
-from ..params import P_GAIN
+from ..params import P_CRATIO, P_GAIN, P_LIFT
 from ..signals import (G_SH, G_VD, NS_AGENT, S_F, S_FD, S_FD1, S_FE, S_FM, S_JC, S_MH, S_MH1,
                        S_SIG, S_SQ, S_V, S_VM, S_XI)
 from ..state import MHAT
@@ -83,13 +83,14 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks):
             M_hat = y[core.control_at + c + MHAT]
             lift = M_hat * g
         else:
-            lift = core.M_c / n * g
+            lift = A[i, P_LIFT]
         sq, sq1 = get3(sig, o + S_SQ), get3(sig, o + S_SQ + 3)
         f_d = (sq[0], sq[1], sq[2] + s * lift)
         x_dot = ee_velocity(arms.gain[i], f_d, fm, v_d)
         dM = 0.0
         if adaptive is not None:
             dM = mass_estimate_rate(A[i, P_GAIN], adaptive.sign, x_dot[2] - v_d[2],
+                                    A[i, P_CRATIO],
                                     consensus(adaptive, t, y, core.control_at + MHAT, core.nc, i))
             u[rates + c + MHAT] = dM
         w, sigma = partial_inverse(get3(sig, o + S_JC), x_dot)
