@@ -11,7 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import disturbances as dist
-from . import sensing, signals, timelaws
+from . import sensing, signals, timelaws, waypoints
+from .cable_statics import distribution
+from .control.cable import CableLaw
 from .control.force import Adaptive
 from .control.manipulator import Manipulators
 from .control.payload_attitude import (FD_RATE_EXACT, FD_RATE_ZERO, MOMENT_CONSISTENT,
@@ -19,10 +21,11 @@ from .control.payload_attitude import (FD_RATE_EXACT, FD_RATE_ZERO, MOMENT_CONSI
 from .geometry import euler_to_R, quat_to_R
 from .graph import laplacian, link_dropped
 from .models import contact
+from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
 from .params import AGENT_PARAMS, P_CB, P_CP, Core
-from .schema import Scenario
+from .schema import Scenario, cable_start
 from .state import Layout
 from .system import ATTITUDE_LOOPS, Params
 
@@ -61,7 +64,28 @@ def params(sc: Scenario) -> Params:
         arms=Manipulators(arm=np.tile(arms.params(sc.simulation.gravity).to_array(), (sc.n, 1)),
                           gain=np.full(sc.n, arms.gain), column=ARM_COLUMNS[arms.redundancy],
                           threshold=arms.singular_threshold) if arms else None,
-        hooks=_hooks(sc), **components)
+        hooks=_hooks(sc), cable=_cables(sc) if sc.cable else None,
+        carry=_carry(sc) if sc.control.law == "cable" else None, **components)
+
+
+def _cables(sc: Scenario) -> Cables:
+    c = sc.cable
+    return Cables(k=float(c.stiffness), c=float(c.damping),
+                  L=np.array([a.cable_length or c.length for a in sc.agents], dtype=float),
+                  floor=int(c.floor), floor_k=float(c.floor_stiffness),
+                  floor_c=float(c.floor_damping), floor_mu=float(c.floor_friction),
+                  height=float(sc.payload.radius))
+
+
+def _carry(sc: Scenario) -> CableLaw:
+    g = sc.control.cable
+    rigid = sc.payload.kind == "rigid"
+    P_pinv, mu_s = distribution([a.attachment for a in sc.agents], rigid, g.spread,
+                                sc.payload.mass * sc.simulation.gravity)
+    return CableLaw(kx=float(g.k_x), kv=float(g.k_v), kR=float(g.k_R), kOm=float(g.k_Omega),
+                    kp=float(g.k_p), kd=float(g.k_d), P_pinv=np.ascontiguousarray(P_pinv),
+                    mu_s=np.ascontiguousarray(mu_s),
+                    R_d=_rows(quat_to_R(sc.control.payload_attitude.target)))
 
 
 def _core(sc: Scenario, layout: Layout) -> Core:
@@ -85,7 +109,7 @@ def _core(sc: Scenario, layout: Layout) -> Core:
     refs = reference_table([(team + signals.G_VD, sc.control.velocity),
                             (team + signals.G_SH, sc.control.setpoint_shape)]
                            + [(i * signals.NS_AGENT + signals.S_SQ, a.squeeze)
-                              for i, a in enumerate(sc.agents)])
+                              for i, a in enumerate(sc.agents)], _path_rows(sc))
     return Core(n=n, g=float(sc.simulation.gravity), M_c=float(sc.payload.mass),
                 max_speed=float(sc.simulation.max_speed), na=layout.na, nu=layout.nu,
                 nc=layout.nc, payload_at=layout.payload_at, control_at=layout.control_at,
@@ -93,9 +117,22 @@ def _core(sc: Scenario, layout: Layout) -> Core:
                 agent=agent, refs=refs)
 
 
-def reference_table(targets) -> np.ndarray:
-    """The reference table (timelaws.table) of ``[(offset, terms), ...]``."""
-    return timelaws.table([(offset, [t.row() for t in terms]) for offset, terms in targets])
+def reference_table(targets, rows=()) -> np.ndarray:
+    """The reference table (timelaws.table) of ``[(offset, terms), ...]``, and of ``rows``,
+    ``[(offset, table rows), ...]`` (a waypoint path's)."""
+    return timelaws.table([(offset, [t.row() for t in terms]) for offset, terms in targets]
+                          + list(rows))
+
+
+def _path_rows(sc: Scenario) -> list:
+    """The waypoint path's terms: its position into x^d, its velocity into v^d (whose
+    ``control.velocity`` is then empty, schema.Control)."""
+    w, team = sc.control.trajectory, sc.n * signals.NS_AGENT
+    if w is None:
+        return []
+    velocity = waypoints.rows(w.times, w.points, w.order, 1, w.stops)
+    return [(team + signals.G_VD, velocity),
+            (team + signals.G_XD, waypoints.rows(w.times, w.points, w.order, 0, w.stops))]
 
 
 def _laplacians(sc: Scenario) -> tuple[np.ndarray, list]:
@@ -206,7 +243,10 @@ def initial_state(sc: Scenario, p: Params, layout: Layout) -> np.ndarray:
         if sc.manipulator is not None:
             put("q", sc.manipulator.q0(a), i)
             continue
-        put("x", x_c + R_c @ np.array(a.attachment), i)   # a_i = x_c + R_c r_i (5.5)
+        if sc.cable is not None:
+            put("x", cable_start(sc, i), i)
+        else:
+            put("x", x_c + R_c @ np.array(a.attachment), i)   # a_i = x_c + R_c r_i (5.5)
         put("v", sc.payload.velocity, i)
         if p.euler is not None:
             put("Phi", a.euler, i)
@@ -248,8 +288,12 @@ def _preload(p: Params, y0: np.ndarray, layout: Layout) -> None:
     S = _signal_row(p, y0)
     A = p.core.agent
     for i in range(p.n):
-        z_d = contact.deformation(p.core.contact_kind, A[i, P_CB], A[i, P_CP],
-                                  _agent_signal(S, i, "f_d"))
+        f_d = np.asarray(_agent_signal(S, i, "f_d"))
+        if p.cable is not None:   # d_i^d = (L_i + |f_i^d| / k_c) f_i^d / |f_i^d|
+            T = np.linalg.norm(f_d)
+            z_d = (p.cable.L[i] + T / p.cable.k) * f_d / T
+        else:
+            z_d = contact.deformation(p.core.contact_kind, A[i, P_CB], A[i, P_CP], f_d)
         y0[layout.index("x", i)] += np.array(z_d) - _agent_signal(S, i, "z")
 
 

@@ -125,7 +125,8 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
 # linked from numba's cache (3e-9 apart over a run), and the other flags bought nothing.
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
-           ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks):
+           ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
+           cable, carry):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -159,7 +160,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks)
+                                law, arms, hooks, cable, carry)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -354,7 +355,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks):
+            arms, hooks, cable, carry):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -368,7 +369,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         if last:
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks)
+                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -391,7 +392,8 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                             ys[c] += hs * _A[s, j] * K[j, c]
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
-                            rotation, pd, geometric, adaptive, rigid, law, arms, hooks)
+                            rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
+                            carry)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]

@@ -25,6 +25,7 @@ from . import disturbances as dist
 from . import vec3 as v3
 from .geometry import R_to_euler, euler_rot, gimbal_margin, quat_rate, quat_rot
 from .jit import inline, jit
+from .models import cable as cm
 from .models import contact
 from .models.payload import deformation, point_mass_acceleration
 from .models.quadrotor import (contact_torque_body, euler_attitude_acceleration,
@@ -34,7 +35,7 @@ from .models.rigid_payload import angular_acceleration
 from .params import P_CB, P_CP, P_J, P_M, P_R, P_RHO
 from .signals import (G_AC, G_DRAGC, G_FS, G_OMC, G_OMC1, G_Q, G_VC, G_WIND, G_XC, NS_AGENT,
                       S_ACC, S_ARM, S_B3, S_DRAG, S_EUL, S_F, S_F1, S_FA, S_JA, S_JC, S_Q, S_QD,
-                      S_R, S_T, S_V, S_X, S_Z, S_CT)
+                      S_R, S_T, S_V, S_X, S_Z, S_CT, S_TEN, S_TAUT, S_CL, G_FLOOR)
 from .state import AQ, ATT, OMC, QC, V, VC, X, XC
 from .status import BOUND, GIMBAL_LOCK, NONFINITE, fail
 from .vec3 import ZERO, at3, get3, put3
@@ -53,7 +54,7 @@ def payload_attitude(y, core, rigid):
 
 
 @inline
-def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks):
+def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks, cable):
     """The plant's outputs at (t, y), into the workspace ``sig``.
 
     Per agent: the contact deformation z_i = x_i - a_i with a_i = x_c + R_c r_i (2.3), (5.5),
@@ -62,6 +63,8 @@ def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks):
     x_i = k(q_i) (6.13), joints and the column of J_t (6.19) its law moves; for a rigid payload
     the contact-force rate f_i' = Hess P(z_i) z_i' (5.6). For the payload: its acceleration
     (2.7)/(5.8) under the contact forces, gravity and drag, and Omega_c' (corrected (5.9)).
+    With ``cable`` the contact is a cable (models/cable.py): f_i = T_i d_i / |d_i| with
+    d_i = z_i, and the floor's force joins the payload's.
     """
     n, A, pay, tb = core.n, core.agent, core.payload_at, core.n * NS_AGENT
     x_c, v_c = get3(y, pay + XC), get3(y, pay + VC)
@@ -86,7 +89,14 @@ def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks):
         if rigid is not None:
             r_i = v3.mv(Rc, r_i)
         z = deformation(x, x_c, r_i)
-        f = contact.force(core.contact_kind, A[i, P_CB], A[i, P_CP], z)
+        if cable is not None:   # d_i' = x_i' - (x_c' + Omega_c x R_c r_i) (5.7)
+            z1 = v3.sub(get3(y, b + V), v3.add(v_c, v3.cross(Om, r_i)))
+            f, T, length = cm.force(cable.k, cable.c, cable.L[i], z, z1)
+            if log:
+                sig[o + S_TEN], sig[o + S_CL] = T, length
+                sig[o + S_TAUT] = 1.0 if T > 0.0 else 0.0
+        else:
+            f = contact.force(core.contact_kind, A[i, P_CB], A[i, P_CP], z)
         if hooks is not None:
             f = v3.scale(dist.attached(t, hooks, i), f)   # 0 after a contact-detach fault
             if arms is None:
@@ -109,16 +119,26 @@ def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks):
     drag_c = ZERO
     if hooks is not None:
         drag_c = dist.drag(dist.agent_row(hooks, n, dist.A_DRAG), w, v_c)
-    put3(sig, tb + G_AC, point_mass_acceleration(v3.add(f_sum, drag_c), core.M_c, core.g))
+    ext = drag_c   # external forces on the payload besides gravity
+    if cable is not None:
+        floor = ZERO
+        if cable.floor:
+            floor = cm.floor_force(cable.floor_k, cable.floor_c, cable.floor_mu, cable.height,
+                                   x_c, v_c)
+        ext = v3.add(drag_c, floor)
+        if log:
+            put3(sig, tb + G_FLOOR, floor)
+    put3(sig, tb + G_AC, point_mass_acceleration(v3.add(f_sum, ext), core.M_c, core.g))
     if rigid is not None:
         tau = ZERO
         for i in range(n):
             o = i * NS_AGENT
             rho = v3.mv(Rc, at3(A, i, P_R))
             z, f = get3(sig, o + S_Z), get3(sig, o + S_F)
-            z1 = v3.sub(v3.sub(get3(y, i * core.na + V), v_c), v3.cross(Om, rho))
-            put3(sig, o + S_F1, contact.force_rates(core.contact_kind, A[i, P_CB], A[i, P_CP],
-                                                    z, z1, ZERO)[0])
+            if cable is None:   # (5.6); cables: no law uses f_i'
+                z1 = v3.sub(v3.sub(get3(y, i * core.na + V), v_c), v3.cross(Om, rho))
+                put3(sig, o + S_F1, contact.force_rates(core.contact_kind, A[i, P_CB],
+                                                        A[i, P_CP], z, z1, ZERO)[0])
             tau = v3.add(tau, v3.cross(rho, f))
         put3(sig, tb + G_OMC1, angular_acceleration(Rc, Om, tau, rigid.I_c, rigid.I_c_inv)[0])
     if log:
@@ -163,7 +183,7 @@ def acceleration(t, i, F, sig, core, hooks):
 
 @inline
 def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid, arms,
-                hooks):
+                hooks, cable):
     """Rates of agent i's plant states under its input ``u_i`` (state.INPUT_BLOCKS).
 
     Quadrotors: m_i x_i'' = F_i - f_i - m_i g e3 (2.8), less the drag, with the rotor force
@@ -238,7 +258,7 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
         if euler is not None or rotation is not None:
             for r in range(3):
                 put3(sig, o + S_R + 3 * r, R[r])
-        if rigid is None:   # the rigid payload's f_i' (with Omega_c x R_c r_i) is in already
+        if rigid is None and cable is None:   # the rigid payload's f_i' is in already
             K = contact.stiffness(core.contact_kind, A[i, P_CB], A[i, P_CP], get3(sig, o + S_Z))
             f_rate = v3.mv(K, v3.sub(v, get3(y, core.payload_at + VC)))
             if hooks is not None:

@@ -338,8 +338,59 @@ class PayloadAttitude(_Model):
         return np.array([1.0, 0.0, 0.0, 0.0])
 
 
+class Waypoints(_Model):
+    """A payload path through waypoints (waypoints.py): a minimum-snap (or minimum-jerk)
+    piecewise polynomial at rest at both ends. It sets the position reference x^d of the cable
+    controller and the velocity reference v^d = x^d' of the thesis's laws."""
+
+    law: Literal["waypoints"] = "waypoints"
+    times: list[float]              # t_0 < t_1 < ... (s)
+    points: list[Vec3]              # the waypoints (m)
+    order: Literal["snap", "jerk"] = "snap"
+    stops: bool = False             # come to rest at every waypoint (no overshoot)
+
+    @field_validator("points")
+    @classmethod
+    def _two(cls, v):
+        if len(v) < 2:
+            raise ValueError(f"a path needs at least 2 waypoints, got {len(v)}")
+        return v
+
+    @field_validator("times")
+    @classmethod
+    def _increasing(cls, v):
+        if v and v[0] < 0:
+            raise ValueError(f"must start at t >= 0, got {v[0]:g}")
+        bad = [k for k in range(1, len(v)) if not v[k] > v[k - 1]]
+        if bad:
+            raise ValueError(f"must increase strictly: times[{bad[0]}] = {v[bad[0]]:g} after "
+                             f"{v[bad[0] - 1]:g}")
+        return v
+
+    @model_validator(mode="after")
+    def _one_each(self):
+        if len(self.times) != len(self.points):
+            raise ValueError(f"times: one time per waypoint: {len(self.times)} times for "
+                             f"{len(self.points)} points")
+        return self
+
+
+class CableControl(_Model):
+    """Gains of the cable controller (control/cable.py, ``control.law = "cable"``)."""
+
+    k_x: Pos = 4.0                  # payload position gain (1/s^2)
+    k_v: Pos = 4.0                  # payload velocity gain (1/s)
+    k_R: Pos = 16.0                 # payload attitude gain (1/s^2), rigid payload
+    k_Omega: Pos = 8.0              # payload angular-velocity gain (1/s), rigid payload
+    k_p: Pos = 40.0                 # agent position gain (N/m)
+    k_d: Pos = 10.0                 # agent velocity gain (N s/m)
+    # angle of each cable from the vertical at hover, set by the null-space term (rad)
+    spread: Annotated[float, Field(ge=0, lt=1.4)] = 0.3
+
+
 class Control(_Model):
-    law: Literal["known", "adaptive", "consensus", "attitude"] = "known"
+    # cable: the cable controller (control/cable.py), with [cable]
+    law: Literal["known", "adaptive", "consensus", "attitude", "cable"] = "known"
     # (3.1): velocity gain (N s/m); (5.18) with law = "attitude": Gamma_i (m/(N s))
     Gamma: list = [10.0, 10.0, 10.0]  # diagonal (3) or full 3x3
     K: Optional[list] = None          # K_i of (5.19) (N s/m), law = "attitude" only
@@ -352,6 +403,8 @@ class Control(_Model):
     # run setpoints that contradict what the law assumes (Scenario.setpoint_findings), with
     # a warning, instead of refusing them: for studies of what happens when it fails
     allow_unbalanced_setpoints: bool = False
+    trajectory: Optional[Waypoints] = None   # payload path: x^d, and v^d = x^d'
+    cable: CableControl = CableControl()
 
     _refs = field_validator("velocity", "setpoint_shape", mode="before",
                             json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
@@ -368,6 +421,11 @@ class Control(_Model):
 
     @model_validator(mode="after")
     def _graph(self):
+        if self.trajectory is not None and self.velocity:
+            raise ValueError("velocity: give velocity or trajectory (whose v^d = x^d'), "
+                             "not both")
+        if self.law == "cable" and self.trajectory is None:
+            raise ValueError("law = 'cable' tracks a payload position: it needs trajectory")
         if self.law == "consensus" and self.estimation.graph is None:
             raise ValueError("law = 'consensus' needs estimation.graph")
         if self.law == "attitude" and self.K is None:
@@ -484,6 +542,10 @@ class Agent(_Model):
     mass_estimate: Annotated[float, Field(ge=0)] = 0.0   # M_hat_i(0) (kg)
     euler: Vec3 = [0.0, 0.0, 0.0]                 # initial (phi, theta, psi) (rad)
     q0: Optional[Annotated[list[float], Field(min_length=8, max_length=8)]] = None  # Ch. 6
+    # with [cable]: the rest length L_i of this agent's cable (m; unset: cable.length) and
+    # where the agent starts (unset: L_i straight above its attachment point, just taut)
+    cable_length: Optional[Pos] = None
+    position: Optional[Vec3] = None
 
     _refs = field_validator("squeeze", mode="before",
                             json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
@@ -617,6 +679,23 @@ class Fault(_Model):
         return self
 
 
+class Cable(_Model):
+    """Cables from the agents to the payload (models/cable.py) in place of the contact law:
+    T_i = max(0, k_c (|d_i| - L_i) + c_c |d_i|'). The defaults are stiff and resolved at the
+    2 ms RK4 step: the axial mode of a 0.75 kg agent on a 0.5 kg payload is
+    sqrt(k_c / m_red) = 130 rad/s (omega dt = 0.26), damped to 0.13 of critical (docs/cables.md)."""
+
+    length: Pos = 1.0               # rest length L_i of every cable (m), agents[].cable_length
+    stiffness: Pos = 5000.0         # k_c (N/m)
+    damping: NonNeg = 10.0          # c_c (N s/m), acting while the cable is stretched
+    # a floor at z = 0 under the payload (its lowest point payload.radius below its centre),
+    # a penalty contact: k_f p - c_f p' and viscous friction mu_f on the sliding velocity
+    floor: bool = False
+    floor_stiffness: Pos = 1.0e4    # k_f (N/m)
+    floor_damping: NonNeg = 100.0   # c_f (N s/m)
+    floor_friction: NonNeg = 5.0    # mu_f (N s/m)
+
+
 class Scenario(_Model):
     name: str = "unnamed"
     title: str = ""
@@ -637,6 +716,62 @@ class Scenario(_Model):
     sensing: Optional[Sensing] = None
     limits: Optional[Limits] = None
     faults: list[Fault] = []
+    cable: Optional[Cable] = None   # cables in place of the contact law (models/cable.py)
+
+    @model_validator(mode="after")
+    def _cables(self):
+        """What cables allow: the point-mass laws or the cable controller, the ideal attitude
+        for the latter, no aerial manipulators; per-agent cable fields only with [cable]."""
+        law = self.control.law
+        for i, a in enumerate(self.agents):
+            for k in ("cable_length", "position"):
+                if self.cable is None and getattr(a, k) is not None:
+                    raise ValueError(f"agents.{i}.{k}: only with cables (add [cable])")
+        if self.cable is None:
+            if law == "cable":
+                raise ValueError("control.law: 'cable' drives cables: add [cable]")
+            return self
+        if self.manipulator is not None:
+            raise ValueError("cable: aerial manipulators ([manipulator]) touch the payload; "
+                             "cables are for quadrotors")
+        if law == "attitude":
+            raise ValueError("control.law: 'attitude' (5.19) needs the force rate of a "
+                             "contact spring; with [cable] use 'cable' (or, for a point "
+                             "mass, 'known', 'adaptive', 'consensus')")
+        if law == "cable" and self.attitude.loop != "ideal":
+            raise ValueError("attitude.loop: law = 'cable' runs with the 'ideal' attitude "
+                             "(its command has no exact rate for the 'pd' or 'geometric' loop)")
+        if self.payload.kind == "rigid" and law != "cable":
+            raise ValueError("control.law: a rigid payload on cables is carried with 'cable'")
+        if law == "cable":
+            self._check_cable_tensions()
+        return self
+
+    def _check_cable_tensions(self):
+        """The cable controller's hover forces (cable_statics.hover_forces) must pull every
+        cable: a payload whose attachment points cannot balance its weight's moment with
+        pulling cables (the centre of mass outside them, seen from above), or collinear ones,
+        is refused."""
+        from .cable_statics import hover_forces  # noqa: PLC0415
+
+        r = np.array([a.attachment for a in self.agents], dtype=float)
+        rigid = self.payload.kind == "rigid"
+        R_d = np.eye(3)
+        if rigid:
+            try:
+                check_attachments(r)
+            except ValueError as e:
+                raise ValueError(f"agents.attachment: {e}") from None
+            R_d = _rotation(self.control.payload_attitude.target)
+        weight = self.payload.mass * self.simulation.gravity
+        f = hover_forces(r, rigid, self.control.cable.spread, weight, R_d)
+        low = int(np.argmin(f[:, 2]))
+        if not f[low, 2] > 1e-6 * weight:
+            raise ValueError(
+                f"agents.attachment: at hover the cable controller would ask cable {low + 1} "
+                f"for a vertical force {f[low, 2]:.3g} N <= 0: cables only pull, and these "
+                "attachment points cannot balance the weight's moment (put the centre of mass "
+                "inside them, seen from above)")
 
     @model_validator(mode="after")
     def _robustness(self):
@@ -728,7 +863,7 @@ class Scenario(_Model):
         if rigid and self.manipulator is not None:
             raise ValueError("payload.kind: aerial manipulators ([manipulator], Ch. 6) carry a "
                              "point-mass payload, not 'rigid'")
-        if rigid:
+        if rigid and self.cable is None:
             self._check_rigid()
         elif self.control.law == "attitude":
             raise ValueError("control.law: 'attitude' (5.19) needs payload.kind = 'rigid'")
@@ -849,6 +984,7 @@ def warnings_of(sc: Scenario) -> list[str]:
     from .graph import is_connected, laplacian, link_dropped  # noqa: PLC0415
 
     out = sc.setpoint_findings() if sc.control.allow_unbalanced_setpoints else []
+    out += cable_findings(sc)
     if sc.control.law != "consensus":
         return out
     L = laplacian(sc.control.estimation.graph, sc.n)
@@ -858,4 +994,41 @@ def warnings_of(sc: Scenario) -> list[str]:
             out.append(f"faults: after link {f.link[0]}-{f.link[1]} drops at t = {f.time:g} s "
                        "the consensus graph is disconnected: the estimates of each part "
                        "converge separately and their sum is no longer guaranteed (4.2.1)")
+    return out
+
+
+def _rotation(q) -> np.ndarray:
+    """R of a unit quaternion [q0, qv] (5.1), in numpy (geometry.py's is compiled)."""
+    w, x, y, z = np.asarray(q, dtype=float)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def cable_start(sc: Scenario, i: int) -> np.ndarray:
+    """Where agent i starts with cables: ``agents[i].position``, or its rest length L_i
+    straight above its attachment point a_i = x_c + R_c r_i."""
+    a = sc.agents[i]
+    if a.position is not None:
+        return np.array(a.position, dtype=float)
+    R_c = _rotation(sc.payload.attitude) if sc.payload.kind == "rigid" else np.eye(3)
+    L = a.cable_length or sc.cable.length
+    return np.array(sc.payload.position) + R_c @ np.array(a.attachment) + [0.0, 0.0, L]
+
+
+def cable_findings(sc: Scenario) -> list[str]:
+    """Cables that start stretched (an agent farther from its attachment point than the rest
+    length): valid, reported, so that the jerk of the first instant is no surprise."""
+    if sc.cable is None:
+        return []
+    R_c = _rotation(sc.payload.attitude) if sc.payload.kind == "rigid" else np.eye(3)
+    out = []
+    for i, a in enumerate(sc.agents):
+        L = a.cable_length or sc.cable.length
+        d = np.linalg.norm(cable_start(sc, i) - np.array(sc.payload.position)
+                           - R_c @ np.array(a.attachment))
+        if d > L * (1 + 1e-12):
+            out.append(f"agents.{i}.position: cable {i + 1} starts taut, stretched by "
+                       f"{d - L:.3g} m (|d| = {d:.6g} m > L = {L:g} m): its tension starts at "
+                       f"k_c (|d| - L) = {sc.cable.stiffness * (d - L):.3g} N")
     return out

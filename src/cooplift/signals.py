@@ -70,6 +70,10 @@ AGENT_SIGNALS = (
     Signal("saturated", "1", 1, "actuator limit active: 1 thrust, 2 tilt, 3 both"),
     Signal("b3", "1", 3, "thrust direction R_i e3 (2.9): the body z axis"),
     Signal("cos_tilt", "1", 2, "cos phi_i and cos theta_i (Euler angles): b3_z is their product"),
+    # cables (models/cable.py); NaN without cables
+    Signal("tension", "N", 1, "cable tension T_i = max(0, k_c (|d_i| - L_i) + c_c |d_i|')"),
+    Signal("taut", "1", 1, "1 while cable i is taut (|d_i| > L_i, T_i > 0), else 0"),
+    Signal("cable_length", "m", 1, "distance |d_i| from agent i to its attachment point"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -89,6 +93,9 @@ TEAM_SIGNALS = (
     Signal("xi_c", "m/s", 3, "payload velocity error x_c' - v^d (5.23)"),
     Signal("wind", "m/s", 3, "wind velocity w(t): constant + 1-cos gust + Dryden turbulence"),
     Signal("drag_c", "N", 3, "aerodynamic drag on the payload"),
+    Signal("floor_force", "N", 3, "the floor's force on the payload (cables with a floor)"),
+    Signal("x_d", "m", 9, "payload position reference x^d and its two time derivatives "
+           "(rows of 3; waypoints)"),
 )
 
 AGENT_NAMES = frozenset(s.name for s in AGENT_SIGNALS)
@@ -165,3 +172,5 @@ G_T, G_VD, G_SH, G_XC, G_VC, G_AC, G_FS, G_V1, G_V2 = (
 G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
     TEAM_OFFSET[k] for k in ("q_c", "q_v_e", "Omega_c", "Omega_c_rate", "xi_c"))
 G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
+S_TEN, S_TAUT, S_CL = (AGENT_OFFSET[k] for k in ("tension", "taut", "cable_length"))
+G_FLOOR, G_XD = TEAM_OFFSET["floor_force"], TEAM_OFFSET["x_d"]

@@ -30,15 +30,18 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from . import plant
+from .control import cable as carrying
 from .control import laws
 from .control import manipulator as am
 from .control.attitude import PDLoop, ideal_agent, pd_agent
+from .control.cable import CableLaw
 from .control.force import Adaptive
 from .control.geometric import GeometricLoop, geometric_agent
 from .control.manipulator import Manipulators
 from .control.payload_attitude import AttitudeLaw
 from .jit import inline
 from .models import contact
+from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
 from .params import P_CB, P_CP, P_GAIN, P_M, Core
@@ -61,6 +64,8 @@ class Params(NamedTuple):
     law: Optional[AttitudeLaw] = None            # payload attitude law (5.15)-(5.21)
     arms: Optional[Manipulators] = None          # kinematic aerial manipulators (6.52)-(6.54)
     hooks: Optional[np.ndarray] = None           # wind, sensing, limits, faults (disturbances.py)
+    cable: Optional[Cables] = None               # plant: cables and floor (models/cable.py)
+    carry: Optional[CableLaw] = None             # cable controller (control/cable.py)
 
     @property
     def n(self) -> int:
@@ -79,37 +84,45 @@ ATTITUDE_LOOPS = {
 
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
-                geometric, adaptive, rigid, law, arms, hooks):
+                geometric, adaptive, rigid, law, arms, hooks, cable, carry):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
     Sets ``status = [code, agent, value]`` on the first failure (non-positive commanded
     vertical force, gimbal lock, excessive speed, ...) so that the integrator can stop.
     """
-    plant.outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks)
+    plant.outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks, cable)
     if control:
         laws.team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks)
+        if carry is not None:
+            carrying.team(t, y, sig, core, rigid, carry)
         if arms is not None:
             am.control(t, y, u, sig, status, log, core, adaptive, arms, hooks)
     for i in range(core.n):
         if control and arms is None:
-            agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, law,
-                          hooks)
+            agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
+                          law, hooks, cable, carry)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
-                          arms, hooks)
+                          arms, hooks, cable)
     plant.payload_rates(y, dydt, sig, core, rigid)
     rates = core.n * core.nu
     for j in range(core.n * core.nc):
         dydt[core.control_at + j] = u[rates + j]
     if log:
-        if rigid is None:   # (3.13), (4.12) are about a point-mass payload
+        if rigid is None and cable is None:   # (3.13), (4.12): a point mass on springs
             sig[core.n * NS_AGENT + G_V1], sig[core.n * NS_AGENT + G_V2] = lyapunov(
                 y, sig, core, adaptive, arms)
 
 
 @inline
-def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, law, hooks):
+def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid, law,
+                  hooks, cable, carry):
     """Agent i's controller: its force law, then its attitude loop, into u_i."""
+    if carry is not None:   # the cable controller runs with the ideal attitude (schema)
+        F, f_d, f_d1 = carrying.agent_force(i, y, sig, core, rigid, carry, cable)
+        F_lim, _, sat = laws.limited(F, F, hooks)
+        ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
+        return
     F, f_d, f_d1 = laws.commanded_force(i, y, sig, core, adaptive, law, hooks)
     if geometric is not None:   # limits its thrust itself
         lift, lift1 = laws.lift(i, y, sig, core, adaptive)

@@ -18,6 +18,8 @@ offset of its reference's block [value (3), rate (3), second rate (3)] in the si
 * SIN   : s = sin(a t + b)                        (a: angular frequency rad/s, b: phase rad)
 * COS   : s = cos(a t + b)
 * LINEAR: s = t - t_from
+* POWER : s = (t - t_from)^a                      (a a whole number: a polynomial's monomial,
+                                                   the pieces of a waypoint path, waypoints.py)
 
 Plain Python and numpy: the schema evaluates references with it when it validates a scenario,
 the compiled core through references.py.
@@ -27,7 +29,7 @@ from __future__ import annotations
 
 import numpy as np
 
-CONST, RAMP, DECAY, SIN, COS, LINEAR = 0, 1, 2, 3, 4, 5
+CONST, RAMP, DECAY, SIN, COS, LINEAR, POWER = 0, 1, 2, 3, 4, 5, 6
 LAW_NAMES = {"const": CONST, "ramp": RAMP, "decay": DECAY, "sin": SIN, "cos": COS, "linear": LINEAR}
 ROW = 8          # columns of a term
 TARGET = ROW     # the extra column of a scenario's reference table
@@ -49,7 +51,14 @@ def law(kind, t, t0, a, b):
     if kind == COS:
         s, c = np.sin(a * t + b), np.cos(a * t + b)
         return c, -a * s, -a * a * c
-    return t - t0, 1.0, 0.0
+    if kind == LINEAR:
+        return t - t0, 1.0, 0.0
+    d = t - t0   # POWER; the rates' factors written so that a = 0, 1 divide nothing by d = 0
+    if a == 0.0:
+        return 1.0 + 0.0 * d, 0.0 * d, 0.0 * d
+    if a == 1.0:
+        return d, 1.0 + 0.0 * d, 0.0 * d
+    return d ** a, a * d ** (a - 1.0), a * (a - 1.0) * d ** (a - 2.0)
 
 
 def table(targets) -> np.ndarray:
