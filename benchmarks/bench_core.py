@@ -20,7 +20,8 @@ from cooplift import integrate
 from cooplift.assembly import build
 from cooplift.trajectory import split_signals
 
-SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/5.5.3-a", "thesis/6.4.2"]
+SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/5.5.3-a", "thesis/6.4.2",
+             "cable/lift-off"]
 simulate_module = importlib.import_module("cooplift.simulate")   # the module, not cl.simulate
 
 

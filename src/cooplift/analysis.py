@@ -117,3 +117,17 @@ def robustness_metrics(traj, window: float = 1.0, hold_band: float = 0.2,
             "payload_velocity_error_final": float(ev_c[last].max()),
             "holds_payload": bool(ran and ev_c[last].max() <= hold_band
                                   and np.abs(e_c[last, 2]).max() <= sink_band)}
+
+
+def cable_transitions(traj) -> list[list[tuple[float, str]]]:
+    """Per agent, its cable's slack-to-taut and taut-to-slack transitions as (time, "taut" or
+    "slack"): the first logged row at which the taut flag has changed. Resolved to the output
+    interval (``simulation.output_dt``; set it to ``dt`` for every integrator step); the
+    state at t = 0 is not a transition."""
+    flags, t = traj["taut"], traj.t
+    out = []
+    for i in range(flags.shape[1]):
+        f = flags[:, i]
+        k = np.nonzero(np.diff(f) != 0)[0] + 1
+        out.append([(float(t[j]), "taut" if f[j] > 0 else "slack") for j in k])
+    return out

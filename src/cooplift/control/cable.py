@@ -89,7 +89,7 @@ def team(t, y, sig, core, rigid, carry):
     if rigid is not None:
         Rc = quat_rot((y[pay + QC], y[pay + QC + 1], y[pay + QC + 2], y[pay + QC + 3]))
         Om_b = v3.mtv(Rc, get3(y, pay + OMC))
-        E = v3.sub(v3.mtm(carry.R_d, Rc), v3.mtm(Rc, carry.R_d))   # R^dT R - R^T R^d
+        E = v3.msub(v3.mtm(carry.R_d, Rc), v3.mtm(Rc, carry.R_d))   # R^dT R - R^T R^d
         e_R = (0.5 * E[2][1], 0.5 * E[0][2], 0.5 * E[1][0])
         alpha = (-carry.kR * e_R[0] - carry.kOm * Om_b[0], -carry.kR * e_R[1] - carry.kOm * Om_b[1],
                  -carry.kR * e_R[2] - carry.kOm * Om_b[2])

@@ -138,6 +138,12 @@ FIGURES: dict[str, Spec] = {
     "6.10": Spec("estimates", "M_hat", "Mass estimates; their sum converges to 0.5 kg"),
     "6.11": Spec("components", "f", "Contact forces of both agents", None, "f_d",
                  "contact force (N)"),
+    # cables (docs/cables.md): beyond the thesis
+    "cables": Spec("agents", "tension", "Cable tensions (zero while slack)", None, None,
+                   "tension T_i (N)"),
+    "taut": Spec("agents", "taut", "Taut flags (1 taut, 0 slack)", None, None, "taut (1)"),
+    "cable-path": Spec("team", "x_c", "Payload position and its waypoint path (dashed)", None,
+                       "x_d", "position (m)"),
 }
 
 
