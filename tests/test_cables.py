@@ -364,9 +364,8 @@ def test_a_cable_that_starts_stretched_runs_and_is_reported_taut(tmp_path):
     sc = from_dict(doc)
     found = warnings_of(sc)
     assert len(found) == 1 and "cable 1 starts taut" in found[0] and "0.01 m" in found[0]
-    with pytest.warns(ScenarioWarning, match="cable 1 starts taut"):
-        sc = cl.load_scenario(_write(tmp_path, doc), {"simulation.t_final": 0.02})
-    traj = cl.simulate(sc)
+    with pytest.warns(ScenarioWarning, match="cable 1 starts taut"):   # simulate warns
+        traj = cl.simulate(cl.load_scenario(_write(tmp_path, doc), {"simulation.t_final": 0.02}))
     assert traj["taut"][0].tolist() == [1.0, 0.0, 0.0]
     assert traj["tension"][0, 0] == pytest.approx(5000.0 * 0.01, rel=1e-9)
 
