@@ -252,6 +252,34 @@ def test_lift_off_from_the_floor_then_the_waypoints():
     assert err[t >= 2.0].max() < 0.05 and err[-1] < 5e-3
 
 
+def test_a_downdraft_slackens_the_cables_and_the_team_recovers():
+    """cable/gust: a 12 m/s downdraft at 9 s pushes the agents down onto their slack cables
+    (each goes slack inside the gust, 9.0-9.4 s, and is taut again before 9.5 s); the payload,
+    knocked up to 0.4 m off its waypoint, is back within 2 cm by 12.5 s and 5 mm at 13 s."""
+    traj = cl.simulate(cl.load_scenario("cable/gust"))
+    assert traj.ok
+    for events in cable_transitions(traj):
+        late = [e for e in events if e[0] > 8.0]
+        assert late[0][1] == "slack" and 9.0 < late[0][0] < 9.4, events
+        assert late[-1][1] == "taut" and late[-1][0] < 9.5, events
+    t = traj.t
+    err = np.linalg.norm(traj["x_c"] - traj["x_d"][:, 0], axis=1)
+    assert 0.1 < err[(t > 9.0) & (t < 11.0)].max() < 0.5
+    assert err[t >= 12.5].max() < 0.02 and err[t >= 13.0].max() < 5e-3
+
+
+def test_six_agents_agree_on_their_share_on_cables():
+    """cable/six: the lift-consensus law (4.16) on a ring of six, on cables: the estimates
+    agree on M_c / 6 = 0.2 kg (spread below 1e-6 kg at 30 s), the sum is the payload's mass,
+    and no cable goes slack after the first instant."""
+    traj = cl.simulate(cl.load_scenario("cable/six"))
+    assert traj.ok
+    M = traj["M_hat"][-1]
+    assert np.ptp(M) < 1e-6 and M.sum() == pytest.approx(1.2, abs=1e-5)
+    assert all(len(e) <= 1 for e in cable_transitions(traj))
+    assert traj["taut"][traj.t > 0.05].min() == 1.0
+
+
 def test_cable_figures_draw(tmp_path):
     traj = cl.simulate(cl.load_scenario("cable/hover", {"simulation.t_final": 0.5}))
     from cooplift.plot.figures import save_figures
