@@ -21,7 +21,9 @@ from numba import typeof
 from scipy.integrate import DOP853
 
 from . import plant, signals
-from .jit import jit, kernel
+from .control.external import EXT_OFF, External
+from .jit import inline, jit, kernel
+from .params import Core
 from .status import NONFINITE, OK, STEP_LIMIT
 from .system import closed_loop
 
@@ -125,7 +127,8 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
 # linked from numba's cache (3e-9 apart over a run), and the other flags bought nothing.
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
-           ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks):
+           ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
+           external):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -159,7 +162,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks)
+                                law, arms, hooks, external)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -260,6 +263,88 @@ def step(y, t, u, n, dt, p, tableau):
     return Y[rows - 1], status
 
 
+@kernel
+def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
+            hooks, mode, F, F1, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms):
+    """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
+    records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
+    controllers running at every stage and agent i's force command set from outside by
+    ``F[k, i]`` with rate ``F1[k, i]`` (control/external.py, ``mode``): the plant and its
+    attitude loops under a command held over the control period, as a learning environment
+    steps them.
+
+    Each copy has its own payload mass ``M_c[k]``, per-agent table ``agents[k]``, reference
+    table ``refs[k]`` and disturbances ``hooks[k]`` (None for a structure without); its
+    ``Core`` is made here from them. After the steps, ``L[k]`` is the signal row at the new
+    state with the law's own command (what the scenario's controllers would command now) and
+    ``S[k]`` the one under the external command. ``STATUS[k, :4]`` is the steps' status
+    (status.py; on a failure ``Y[k]`` is the last valid state and ``T[k]`` its time),
+    ``STATUS[k, 4:]`` that of the two evaluations. One compiled call without the GIL, so
+    threads step disjoint ranges side by side (envs/copies.py)."""
+    for k in range(lo, hi):
+        c = Core(core.n, core.g, M_c[k], core.max_speed, core.na, core.nu, core.nc,
+                 core.payload_at, core.control_at, core.levant_at, core.contact_kind, agents[k],
+                 refs[k])
+        if hooks is None:
+            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
+                  c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None)
+        else:
+            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
+                  c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks[k])
+
+
+@inline
+def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, core, euler,
+          rotation, pd, geometric, adaptive, rigid, law, arms, hooks):
+    """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
+    evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
+    y, ys, y_new, K, u, status = Y[k], YS[k], YN[k], KS[k], U[k], STATUS[k]
+    m = y.size
+    t = T[k]
+    for c in range(8):
+        status[c] = 0.0
+    held = External(mode, F, F1)
+    own = External(EXT_OFF, F, F1)
+    stages = n_steps * B.size
+    e = 0
+    while e < stages + 2:
+        st = e % B.size if e < stages else 0
+        for c in range(m):
+            ys[c] = y[c]
+        if e < stages:
+            for s in range(st):
+                if A[st, s] != 0.0:
+                    h = A[st, s] * dt
+                    for c in range(m):
+                        ys[c] += h * K[s, c]
+        evaluation = e >= stages
+        closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
+                    L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
+                    evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
+                    arms, hooks, own if e == stages else held)
+        e += 1
+        if e <= stages and st == B.size - 1:   # the step's last stage: advance
+            for c in range(m):
+                y_new[c] = 0.0
+            for s in range(B.size):
+                if B[s] != 0.0:
+                    for c in range(m):
+                        y_new[c] += B[s] * K[s, c]
+            finite = True
+            for c in range(m):
+                y_new[c] = y[c] + dt * y_new[c]
+                finite &= abs(y_new[c]) < np.inf
+            plant.project(y_new, core, rotation, rigid)
+            if not (finite and status[0] == OK) and not _check(y_new, status[:4]):
+                status[3] = t
+                e = stages   # keep the last valid state; evaluate there
+                continue
+            for c in range(m):
+                y[c] = y_new[c]
+            t += dt
+    T[k] = t
+
+
 def amplification(tableau, z):
     """Stability function of an explicit Runge-Kutta method, R(z) = 1 + z b^T (I - z A)^-1 1:
     one step of dt multiplies a mode exp(lambda t) by R(lambda dt)."""
@@ -354,7 +439,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks):
+            arms, hooks, external):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -368,7 +453,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         if last:
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks)
+                            pd, geometric, adaptive, rigid, law, arms, hooks, external)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -391,7 +476,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                             ys[c] += hs * _A[s, j] * K[j, c]
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
-                            rotation, pd, geometric, adaptive, rigid, law, arms, hooks)
+                            rotation, pd, geometric, adaptive, rigid, law, arms, hooks, external)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]

@@ -32,7 +32,9 @@ import numpy as np
 from . import plant
 from .control import laws
 from .control import manipulator as am
+from .control import external as ext
 from .control.attitude import PDLoop, ideal_agent, pd_agent
+from .control.external import External
 from .control.force import Adaptive
 from .control.geometric import GeometricLoop, geometric_agent
 from .control.manipulator import Manipulators
@@ -61,6 +63,7 @@ class Params(NamedTuple):
     law: Optional[AttitudeLaw] = None            # payload attitude law (5.15)-(5.21)
     arms: Optional[Manipulators] = None          # kinematic aerial manipulators (6.52)-(6.54)
     hooks: Optional[np.ndarray] = None           # wind, sensing, limits, faults (disturbances.py)
+    external: Optional[External] = None          # force command from outside (envs/)
 
     @property
     def n(self) -> int:
@@ -79,7 +82,7 @@ ATTITUDE_LOOPS = {
 
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
-                geometric, adaptive, rigid, law, arms, hooks):
+                geometric, adaptive, rigid, law, arms, hooks, external):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
@@ -94,7 +97,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
     for i in range(core.n):
         if control and arms is None:
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, law,
-                          hooks)
+                          hooks, external)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
                           arms, hooks)
     plant.payload_rates(y, dydt, sig, core, rigid)
@@ -108,9 +111,13 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
 
 
 @inline
-def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, law, hooks):
-    """Agent i's controller: its force law, then its attitude loop, into u_i."""
+def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, law, hooks,
+                  external):
+    """Agent i's controller: its force law (or a command from outside), then its attitude
+    loop, into u_i."""
     F, f_d, f_d1 = laws.commanded_force(i, y, sig, core, adaptive, law, hooks)
+    if external is not None:   # the learning environments (control/external.py)
+        F = ext.force(i, F, external)
     if geometric is not None:   # limits its thrust itself
         lift, lift1 = laws.lift(i, y, sig, core, adaptive)
         geometric_agent(t, i, y, u, sig, status, log, core, geometric, adaptive, law, hooks, F,
@@ -118,7 +125,8 @@ def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, l
         return
     F_lim, _, sat = laws.limited(F, F, hooks)
     if pd is not None:
-        pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat)
+        pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat,
+                 external)
     else:
         ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
 

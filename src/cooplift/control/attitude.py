@@ -19,6 +19,7 @@ from ..status import FZ_NONPOSITIVE, fail
 from ..vec3 import ZERO, at3, get3, mat3, put3
 from ..models.quadrotor import contact_torque_body
 from .allocation import attitude_rates, force_to_attitude
+from .external import rate as ext_rate
 from .force import commanded_force
 from .laws import attitude_command_rate, limited, log_command
 
@@ -70,13 +71,15 @@ def pd_torque(form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L):
 
 
 @inline
-def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, f_d1, sat):
+def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, f_d1, sat,
+             external):
     """Agent i under the PD loop: thrust and desired angles of the command F (3.4)-(3.8),
     their exact rates from F' = -Gamma (x'' - v^d') + f^d' with x'' of the agent's model
     (independent reimplementations found that a filtered or zero one destabilizes the stiff
     contact modes; this code has no such option, docs/thesis-notes.md), and the
     torques (2.16), less the contact torque (5.14) when it is cancelled; into u_i = [T, tau].
-    ``F_raw`` is the command before the actuator limits, ``F`` after."""
+    ``F_raw`` is the command before the actuator limits, ``F`` after; with ``external`` its
+    rate is the external one (control/external.py)."""
     A, b, o, k, tb = core.agent, i * core.na, i * NS_AGENT, i * core.nu, core.n * NS_AGENT
     cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
     T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
@@ -90,6 +93,8 @@ def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, 
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, core.g)
     if law is not None:
         F1 = attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1)
+    if external is not None:
+        F1 = ext_rate(i, F1, external)
     if hooks is not None:
         F1 = limited(F_raw, F1, hooks)[1]   # the rate of the limited command
     phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
