@@ -6,9 +6,14 @@ per core (:class:`TransportVectorEnv`), and the scenario's own law as a policy
 
 from gymnasium.envs.registration import register, registry
 
+from .parallel import TransportParallelEnv
+from .policies import LawPolicy
+from .team import ACTIONS, REWARD_TERMS, REWARD_WEIGHTS
 from .transport import TransportEnv
+from .vector import TransportVectorEnv
 
-__all__ = ["TransportEnv"]
+__all__ = ["ACTIONS", "LawPolicy", "REWARD_TERMS", "REWARD_WEIGHTS", "TransportEnv",
+           "TransportParallelEnv", "TransportVectorEnv"]
 
 if "cooplift/Transport-v0" not in registry:
     register(id="cooplift/Transport-v0", entry_point="cooplift.envs.transport:TransportEnv")

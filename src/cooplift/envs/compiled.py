@@ -24,8 +24,9 @@ def entry(dispatcher, args):
 @njit(cache=True, nogil=True, error_model="numpy")
 def command(lo, hi, action, a, Fh, psi, rate, max_angle, residual_scale, F, F1, F_prev):
     """Force commands F (K, N, 3) and their rates F1 of normalized actions ``a``; see
-    team.ACTIONS. The rate of a held command is the difference of the last two over the
-    period (zero at an episode's first step, F_prev NaN); a held attitude's is zero."""
+    team.ACTIONS. The rate of a held command, which the PD loop's desired-angle rates need
+    ((3.9)-(3.10): without it the loop is another one), is the difference of the last two
+    commands over the period (zero at an episode's first step, F_prev NaN)."""
     for k in range(lo, hi):
         for i in range(a.shape[1]):
             h = Fh[k, i]
@@ -42,7 +43,7 @@ def command(lo, hi, action, a, Fh, psi, rate, max_angle, residual_scale, F, F1, 
                 s = residual_scale * h
                 f = (s * a[k, i, 0], s * a[k, i, 1], s * a[k, i, 2])
             for j in range(3):
-                F1[k, i, j] = (0.0 if action == THRUST_ATTITUDE or np.isnan(F_prev[k, i, j])
+                F1[k, i, j] = (0.0 if np.isnan(F_prev[k, i, j])
                                else (f[j] - F_prev[k, i, j]) * rate)
                 F[k, i, j] = f[j]
                 F_prev[k, i, j] = f[j]

@@ -26,7 +26,7 @@ from .randomize import randomizer
 #:   force            F_i = F_h,i (e3 + a_i), F_h,i = (m_i + M_c / N) g: the desired force, the
 #:                    input of the force-to-attitude map (3.4)-(3.8); the attitude loop runs
 #:   thrust_attitude  T_i = F_h,i (1 + a_i0), roll a_i1 and pitch a_i2 times ``max_angle``, yaw
-#:                    the scenario's: the desired force T_i R(Phi_i^d) e3 (2.9) with rates 0
+#:                    the scenario's: the desired force T_i R(Phi_i^d) e3 (2.9)
 #:   residual         F_i = (the scenario's law, (3.1)/(4.2)/(5.19)) + residual_scale F_h,i a_i
 ACTIONS = ("force", "thrust_attitude", "residual")
 #: Reward terms, each <= 0, and their default weights.
@@ -118,7 +118,10 @@ class Team:
         sl = lay.slices()
         self.col_f = _agent_cols(n, "f")
         self.col_Fcmd = _agent_cols(n, "F_cmd")
-        col_fm = _agent_cols(n, "f_meas")
+        self.col_fm = col_fm = _agent_cols(n, "f_meas")
+        self.col_sq = _agent_cols(n, "squeeze")[:, :3]
+        self.col_shape = int(_team_cols(n, "shape", 1)[0])
+        self.col_T = _agent_cols(n, "thrust", 0)
         self.col_vd = _team_cols(n, "v_d", 3)
         self.i_xc, self.i_vc = lay.index("x_c"), lay.index("v_c")
         self.i_qc = lay.index("q_c") if "q_c" in sl else np.zeros(0, dtype=np.int64)
@@ -174,8 +177,7 @@ class Team:
             c.Y, c.Y0, c.S, c.T, self.D, self.VD, self.period, c.status,
             np.array(kind, np.int64), np.array(col, np.int64), np.array(sub, np.int64),
             1.0 / np.array(scale), self.OBS, self.i_xc, self.i_vc, self.i_qc, q_d,
-            self.col_vd, self.col_f, _agent_cols(n, "squeeze")[:, :3],
-            int(_team_cols(n, "shape", 1)[0]), _agent_cols(n, "thrust", 0),
+            self.col_vd, self.col_f, self.col_sq, self.col_shape, self.col_T,
             _agent_cols(n, "b3", 2), c.M_c, float(c.p.core.g), self.Fh,
             float(self.max_thrust or 0.0), self.max_tilt, self.max_deviation, self.t_final,
             self.TERMS, self.FLAGS)
