@@ -20,8 +20,11 @@ _jitcache.configure()
 _LAZY = {"builtin_names": "loading", "from_dict": "loading", "load_scenario": "loading",
          "variant": "loading", "Scenario": "schema", "ScenarioError": "schema",
          "SimulationFailed": "simulate", "simulate": "simulate", "Trajectory": "trajectory",
-         "linearize": "linear", "stability_region": "stability"}
-__all__ = [*sorted(_LAZY), "__version__"]
+         "linearize": "linear", "stability_region": "stability",
+         # the learning environments need the envs extra: not in __all__, so that a star
+         # import works without it
+         "TransportEnv": "envs", "TransportParallelEnv": "envs", "TransportVectorEnv": "envs"}
+__all__ = [*sorted(k for k, v in _LAZY.items() if v != "envs"), "__version__"]
 
 
 def __getattr__(name):

@@ -265,7 +265,7 @@ def step(y, t, u, n, dt, p, tableau):
 
 @kernel
 def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
-            hooks, mode, F, F1, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms):
+            hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms):
     """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
     records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
     controllers running at every stage and agent i's force command set from outside by
@@ -277,7 +277,8 @@ def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c
     table ``refs[k]`` and disturbances ``hooks[k]`` (None for a structure without); its
     ``Core`` is made here from them. After the steps, ``L[k]`` is the signal row at the new
     state with the law's own command (what the scenario's controllers would command now) and
-    ``S[k]`` the one under the external command. ``STATUS[k, :4]`` is the steps' status
+    ``S[k]`` the one under the external command (``L`` only with ``own[0]`` set: an evaluation of
+    the fourteen of an RK8 step that only a policy of the law needs). ``STATUS[k, :4]`` is the steps' status
     (status.py; on a failure ``Y[k]`` is the last valid state and ``T[k]`` its time),
     ``STATUS[k, 4:]`` that of the two evaluations. One compiled call without the GIL, so
     threads step disjoint ranges side by side (envs/copies.py)."""
@@ -287,15 +288,15 @@ def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c
                  refs[k])
         if hooks is None:
             _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
-                  c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None)
+                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None)
         else:
             _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
-                  c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks[k])
+                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks[k])
 
 
 @inline
-def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, core, euler,
-          rotation, pd, geometric, adaptive, rigid, law, arms, hooks):
+def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
+          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks):
     """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
     evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
     y, ys, y_new, K, u, status = Y[k], YS[k], YN[k], KS[k], U[k], STATUS[k]
@@ -304,10 +305,12 @@ def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
     for c in range(8):
         status[c] = 0.0
     held = External(mode, F, F1)
-    own = External(EXT_OFF, F, F1)
+    off = External(EXT_OFF, F, F1)   # the law's own command
     stages = n_steps * B.size
     e = 0
     while e < stages + 2:
+        if e == stages and own[0] == 0:
+            e += 1
         st = e % B.size if e < stages else 0
         for c in range(m):
             ys[c] = y[c]
@@ -321,7 +324,7 @@ def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
         closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
                     L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
                     evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-                    arms, hooks, own if e == stages else held)
+                    arms, hooks, off if e == stages else held)
         e += 1
         if e <= stages and st == B.size - 1:   # the step's last stage: advance
             for c in range(m):

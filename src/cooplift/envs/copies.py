@@ -87,9 +87,10 @@ class Copies:
         U = np.zeros((K, integrate.input_size(self.p)))
         KS = np.zeros((K, tableau[1].size, m))
         A, B, C = tableau
+        self.own = np.zeros(1, dtype=np.int64)   # [1]: also the law's own rows L (law_rows)
         self._args = (n_steps, dt, A, B, C, self.Y, self.T, U, self.S, self.L, self.status, KS,
                       np.zeros((K, m)), np.zeros((K, m)), self.M_c, self.agent, self.refs,
-                      self.hooks, mode, self.F, self.F1, *self.p[:-2])
+                      self.hooks, mode, self.F, self.F1, self.own, *self.p[:-2])
         kernel = integrate._copies
         kernel(0, 0, *self._args)   # compile, or load from the on-disk cache
         self._call = self.call = kernel.overloads[tuple(typeof(a) for a in (0, 0) + self._args)].entry_point
@@ -133,6 +134,14 @@ class Copies:
         """Copy k back to its initial state at t = 0."""
         self.Y[k], self.T[k] = self.Y0[k], 0.0
         self.status[k] = 0.0
+
+    def law_rows(self) -> None:
+        """From now on also the signal rows ``L`` under the scenario's law (for a policy of
+        the law), and now at every copy's state."""
+        if not self.own[0]:
+            self.own[0] = 1
+            for k in range(self.K):
+                self.evaluate(k)
 
     def evaluate(self, k: int) -> None:
         """The signal rows ``S[k]``, ``L[k]`` at copy k's state (a call of zero steps)."""

@@ -275,6 +275,7 @@ class Team:
         """The normalized action (K, N, 3) that realizes the scenario's own law now: its
         command F_i (signal row under the law, ``Copies.L``) in this action space."""
         c = self.copies
+        c.law_rows()
         F = c.L[:, self.col_Fcmd]
         Fh = self.Fh[:, :, None]
         if self.action == "residual":
