@@ -154,6 +154,40 @@ def test_vectorized_copies_match_single_envs_with_the_same_draws():
         assert np.array_equal(np.array(got)[:, k], np.array(want))
 
 
+def test_vectorized_copies_with_drawn_wind_and_sensor_noise():
+    """The disturbances are stacked per copy too: 16 copies with a drawn mean wind and force
+    noise (and each its own noise sequence, from the drawn simulation.seed) step bit for bit
+    as single environments of their drawn scenarios, and the wind shows in the payload's
+    velocity."""
+    K, steps = 16, 20
+    base = SHORT | {"wind.mean": [0.0, 0.0, 0.0], "sensing.force_noise": 0.05}
+    spec = [{"path": "wind.mean[0]", "distribution": "uniform", "low": -3.0, "high": 3.0},
+            {"path": "sensing.force_noise", "distribution": "uniform", "low": 0.0, "high": 0.2}]
+    vec = TransportVectorEnv(BASE, num_envs=K, overrides=base, randomize=spec, threads=2)
+    _, info = vec.reset(seed=5)
+    zero = np.zeros((K, 3, 3))
+    got = [vec.team.copies.Y.copy()]
+    for _ in range(steps):
+        vec.step(zero)
+        got.append(vec.team.copies.Y.copy())
+    got = np.array(got)
+    wind = np.array([v["wind.mean[0]"] for v in info["parameters"]])
+    drift = vec.team.copies.layout.view(got[-1], "v_c")[:, 0]   # x_c' after 0.2 s
+    assert np.corrcoef(wind, drift)[0, 1] > 0.95
+    for k in (0, 15):
+        drawn = info["parameters"][k]
+        one = TransportEnv(BASE, overrides=base | {
+            "wind.mean": [drawn["wind.mean[0]"], 0.0, 0.0],
+            "sensing.force_noise": drawn["sensing.force_noise"],
+            "simulation.seed": drawn["simulation.seed"]})
+        one.reset(seed=0)
+        want = [one.team.copies.Y[0].copy()]
+        for _ in range(steps):
+            one.step(zero[k])
+            want.append(one.team.copies.Y[0].copy())
+        assert np.array_equal(got[:, k], np.array(want))
+
+
 def test_vectorized_autoreset_is_next_step():
     vec = TransportVectorEnv(BASE, num_envs=2, overrides={"simulation.t_final": 0.05})
     first, _ = vec.reset(seed=0)

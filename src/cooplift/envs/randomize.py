@@ -46,13 +46,14 @@ class Randomizer:
         self.doc, self.source = doc, source
 
     def draw(self, rng: np.random.Generator) -> tuple[Scenario, dict]:
-        """A scenario with freshly drawn parameters, and the drawn values by column name."""
+        """A scenario with freshly drawn parameters, and the drawn values by column name
+        (with the drawn ``simulation.seed``: the values rebuild the episode's scenario)."""
         values = {}
         for p in self.parameters:
             values[p.column] = (p.values[int(rng.integers(len(p.values)))]
                                 if p.grid is not None else p.draw(rng))
         overrides = {q: values[p.column] for p in self.parameters for q in p.paths}
-        overrides["simulation.seed"] = int(rng.integers(2 ** 31))
+        overrides["simulation.seed"] = values["simulation.seed"] = int(rng.integers(2 ** 31))
         try:
             sc = from_dict(apply_overrides(self.doc, overrides), self.source)
         except ScenarioError as e:
