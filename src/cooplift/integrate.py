@@ -21,7 +21,9 @@ from numba import typeof
 from scipy.integrate import DOP853
 
 from . import plant, signals
-from .jit import jit, kernel
+from .control.external import EXT_OFF, External
+from .jit import inline, jit, kernel
+from .params import Core
 from .status import NONFINITE, OK, STEP_LIMIT
 from .system import closed_loop
 
@@ -126,7 +128,7 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
            ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
-           cable, carry):
+           cable, carry, external):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -160,7 +162,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks, cable, carry)
+                                law, arms, hooks, cable, carry, external)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -261,6 +263,94 @@ def step(y, t, u, n, dt, p, tableau):
     return Y[rows - 1], status
 
 
+@kernel
+def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
+            hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
+            cable, carry):
+    """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
+    records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
+    controllers running at every stage and agent i's force command set from outside by
+    ``F[k, i]`` with rate ``F1[k, i]`` (control/external.py, ``mode``): the plant and its
+    attitude loops under a command held over the control period, as a learning environment
+    steps them.
+
+    Each copy has its own payload mass ``M_c[k]``, per-agent table ``agents[k]``, reference
+    table ``refs[k]`` and disturbances ``hooks[k]`` (None for a structure without); its
+    ``Core`` is made here from them. After the steps, ``L[k]`` is the signal row at the new
+    state with the law's own command (what the scenario's controllers would command now) and
+    ``S[k]`` the one under the external command (``L`` only with ``own[0]`` set: an evaluation of
+    the fourteen of an RK8 step that only a policy of the law needs). ``STATUS[k, :4]`` is the steps' status
+    (status.py; on a failure ``Y[k]`` is the last valid state and ``T[k]`` its time),
+    ``STATUS[k, 4:]`` that of the two evaluations. One compiled call without the GIL, so
+    threads step disjoint ranges side by side (envs/copies.py)."""
+    for k in range(lo, hi):
+        c = Core(core.n, core.g, M_c[k], core.max_speed, core.na, core.nu, core.nc,
+                 core.payload_at, core.control_at, core.levant_at, core.contact_kind, agents[k],
+                 refs[k])
+        if hooks is None:
+            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
+                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None, cable,
+                  carry)
+        else:
+            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
+                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks[k],
+                  cable, carry)
+
+
+@inline
+def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
+          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry):
+    """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
+    evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
+    y, ys, y_new, K, u, status = Y[k], YS[k], YN[k], KS[k], U[k], STATUS[k]
+    m = y.size
+    t = T[k]
+    for c in range(8):
+        status[c] = 0.0
+    held = External(mode, F, F1)
+    off = External(EXT_OFF, F, F1)   # the law's own command
+    stages = n_steps * B.size
+    e = 0
+    while e < stages + 2:
+        if e == stages and own[0] == 0:
+            e += 1
+        st = e % B.size if e < stages else 0
+        for c in range(m):
+            ys[c] = y[c]
+        if e < stages:
+            for s in range(st):
+                if A[st, s] != 0.0:
+                    h = A[st, s] * dt
+                    for c in range(m):
+                        ys[c] += h * K[s, c]
+        evaluation = e >= stages
+        closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
+                    L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
+                    evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
+                    arms, hooks, cable, carry, off if e == stages else held)
+        e += 1
+        if e <= stages and st == B.size - 1:   # the step's last stage: advance
+            for c in range(m):
+                y_new[c] = 0.0
+            for s in range(B.size):
+                if B[s] != 0.0:
+                    for c in range(m):
+                        y_new[c] += B[s] * K[s, c]
+            finite = True
+            for c in range(m):
+                y_new[c] = y[c] + dt * y_new[c]
+                finite &= abs(y_new[c]) < np.inf
+            plant.project(y_new, core, rotation, rigid)
+            if not (finite and status[0] == OK) and not _check(y_new, status[:4]):
+                status[3] = t
+                e = stages   # keep the last valid state; evaluate there
+                continue
+            for c in range(m):
+                y[c] = y_new[c]
+            t += dt
+    T[k] = t
+
+
 def amplification(tableau, z):
     """Stability function of an explicit Runge-Kutta method, R(z) = 1 + z b^T (I - z A)^-1 1:
     one step of dt multiplies a mode exp(lambda t) by R(lambda dt)."""
@@ -355,7 +445,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks, cable, carry):
+            arms, hooks, cable, carry, external):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -369,7 +459,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         if last:
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry)
+                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, external)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -393,7 +483,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
                             rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
-                            carry)
+                            carry, external)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]

@@ -33,8 +33,10 @@ from . import plant
 from .control import cable as carrying
 from .control import laws
 from .control import manipulator as am
+from .control import external as ext
 from .control.attitude import PDLoop, ideal_agent, pd_agent
 from .control.cable import CableLaw
+from .control.external import External
 from .control.force import Adaptive
 from .control.geometric import GeometricLoop, geometric_agent
 from .control.manipulator import Manipulators
@@ -66,6 +68,7 @@ class Params(NamedTuple):
     hooks: Optional[np.ndarray] = None           # wind, sensing, limits, faults (disturbances.py)
     cable: Optional[Cables] = None               # plant: cables and floor (models/cable.py)
     carry: Optional[CableLaw] = None             # cable controller (control/cable.py)
+    external: Optional[External] = None          # force command from outside (envs/)
 
     @property
     def n(self) -> int:
@@ -84,7 +87,8 @@ ATTITUDE_LOOPS = {
 
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
-                geometric, adaptive, rigid, law, arms, hooks, cable, carry):
+                geometric, adaptive, rigid, law, arms, hooks, cable, carry,
+                external):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
@@ -101,7 +105,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
     for i in range(core.n):
         if control and arms is None:
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
-                          law, hooks, cable, carry)
+                          law, hooks, cable, carry, external)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
                           arms, hooks, cable)
     plant.payload_rates(y, dydt, sig, core, rigid)
@@ -116,14 +120,17 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
 
 @inline
 def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid, law,
-                  hooks, cable, carry):
-    """Agent i's controller: its force law, then its attitude loop, into u_i."""
+                  hooks, cable, carry, external):
+    """Agent i's controller: its force law (or a command from outside), then its attitude
+    loop, into u_i."""
     if carry is not None:   # the cable controller runs with the ideal attitude (schema)
         F, f_d, f_d1 = carrying.agent_force(i, y, sig, core, rigid, carry, cable)
         F_lim, _, sat = laws.limited(F, F, hooks)
         ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
         return
     F, f_d, f_d1 = laws.commanded_force(i, y, sig, core, adaptive, law, hooks)
+    if external is not None:   # the learning environments (control/external.py)
+        F = ext.force(i, F, external)
     if geometric is not None:   # limits its thrust itself
         lift, lift1 = laws.lift(i, y, sig, core, adaptive)
         geometric_agent(t, i, y, u, sig, status, log, core, geometric, adaptive, law, hooks, F,
@@ -131,7 +138,8 @@ def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, r
         return
     F_lim, _, sat = laws.limited(F, F, hooks)
     if pd is not None:
-        pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat)
+        pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat,
+                 external)
     else:
         ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
 
