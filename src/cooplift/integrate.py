@@ -288,20 +288,23 @@ def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c
                  core.payload_at, core.control_at, core.levant_at, core.contact_kind, agents[k],
                  refs[k])
         if hooks is None:
-            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
-                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None, cable,
-                  carry)
-        else:
-            _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k], F1[k],
-                  own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks[k],
+            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
+                  F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None,
                   cable, carry)
+        else:
+            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
+                  F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
+                  hooks[k], cable, carry)
 
 
 @inline
-def _held(k, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
+def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
           euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry):
     """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
     evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
+    # (A, B, C) in one argument: a call of more than 30 arguments compiles to a *args call,
+    # which numba's inliner cannot take
+    A, B, C = tableau
     y, ys, y_new, K, u, status = Y[k], YS[k], YN[k], KS[k], U[k], STATUS[k]
     m = y.size
     t = T[k]
