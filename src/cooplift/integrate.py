@@ -120,6 +120,27 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
     return T, Y, S, rows, w.status.copy()
 
 
+@inline
+def _advance(y, y_new, K, B, dt, core, rotation, rigid):
+    """The explicit Runge-Kutta step y_new = y + dt sum_s B_s K_s, projected back onto the
+    model's manifolds (plant.project); whether every state is finite. One finiteness flag
+    per step: an and-reduction vectorizes; the sum of the states this used to test did not
+    (a floating-point reduction keeps its order), and it cost 7 % of the step."""
+    m = y.size
+    for c in range(m):
+        y_new[c] = 0.0
+    for s in range(B.size):
+        if B[s] != 0.0:
+            for c in range(m):
+                y_new[c] += B[s] * K[s, c]
+    finite = True
+    for c in range(m):
+        y_new[c] = y[c] + dt * y_new[c]
+        finite &= abs(y_new[c]) < np.inf
+    plant.project(y_new, core, rotation, rigid)
+    return finite
+
+
 # The stepping loop runs without reference counting (_nrt=False, everything preallocated by
 # the caller): the closed loop inlined here is too large for numba's reference-count pruning,
 # and the increments and decrements of its array arguments took a fifth of the time.
@@ -170,20 +191,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     break
             if last:
                 break
-            for c in range(m):
-                y_new[c] = 0.0
-            for s in range(B.size):
-                if B[s] != 0.0:
-                    for c in range(m):
-                        y_new[c] += B[s] * K[s, c]
-            # One finiteness flag per step. An and-reduction vectorizes; the sum of the states
-            # this used to test did not (a floating-point reduction keeps its order), and it
-            # cost 7 % of the step.
-            finite = True
-            for c in range(m):
-                y_new[c] = y[c] + dt * y_new[c]
-                finite &= abs(y_new[c]) < np.inf
-            plant.project(y_new, core, rotation, rigid)
+            finite = _advance(y, y_new, K, B, dt, core, rotation, rigid)
             if not (finite and status[0] == OK) and not _check(y_new, status):
                 status[3] = t
                 return k + 1
@@ -333,17 +341,7 @@ def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
                     arms, hooks, cable, carry, off if e == stages else held)
         e += 1
         if e <= stages and st == B.size - 1:   # the step's last stage: advance
-            for c in range(m):
-                y_new[c] = 0.0
-            for s in range(B.size):
-                if B[s] != 0.0:
-                    for c in range(m):
-                        y_new[c] += B[s] * K[s, c]
-            finite = True
-            for c in range(m):
-                y_new[c] = y[c] + dt * y_new[c]
-                finite &= abs(y_new[c]) < np.inf
-            plant.project(y_new, core, rotation, rigid)
+            finite = _advance(y, y_new, K, B, dt, core, rotation, rigid)
             if not (finite and status[0] == OK) and not _check(y_new, status[:4]):
                 status[3] = t
                 e = stages   # keep the last valid state; evaluate there

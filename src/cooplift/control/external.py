@@ -31,18 +31,19 @@ class External(NamedTuple):
 @inline
 def force(i, F, external):
     """Agent i's command: the law's ``F`` replaced by, or plus, the external one."""
-    if external.mode == EXT_REPLACE:
-        return (external.F[i, 0], external.F[i, 1], external.F[i, 2])
-    if external.mode == EXT_ADD:
-        return (F[0] + external.F[i, 0], F[1] + external.F[i, 1], F[2] + external.F[i, 2])
-    return F
+    return _combined(i, F, external.F, external.mode)
 
 
 @inline
 def rate(i, F1, external):
     """The rate of agent i's command, as :func:`force` makes it."""
-    if external.mode == EXT_REPLACE:
-        return (external.F1[i, 0], external.F1[i, 1], external.F1[i, 2])
-    if external.mode == EXT_ADD:
-        return (F1[0] + external.F1[i, 0], F1[1] + external.F1[i, 1], F1[2] + external.F1[i, 2])
-    return F1
+    return _combined(i, F1, external.F1, external.mode)
+
+
+@inline
+def _combined(i, own, given, mode):
+    if mode == EXT_REPLACE:
+        return (given[i, 0], given[i, 1], given[i, 2])
+    if mode == EXT_ADD:
+        return (own[0] + given[i, 0], own[1] + given[i, 1], own[2] + given[i, 2])
+    return own
