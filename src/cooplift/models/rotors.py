@@ -1,0 +1,193 @@
+"""Rotors: layout, thrust and drag torque, motor lag, the allocation matrix and the mixer,
+rotor and frame drag. The model is RotorPy's (S. Folk et al., "RotorPy: A Python-based
+Multirotor Simulator with Aerodynamics for Education and Research", 2023, Sec. III;
+``rotorpy.vehicles.multirotor``, version 1.1.1), written again for cooplift and checked
+against it (tests/test_vehicles.py, docs/vehicles.md).
+
+Body frame: z along the rotor axes (thrust up), rotor i at arm r_i from the centre of mass,
+spinning at omega_i >= 0 rad/s with direction s_i = +1 or -1: its drag torque on the frame is
+s_i k_m omega_i^2 about +z (RotorPy's ``rotor_directions``).
+
+    thrust        T_i = k_eta omega_i^2                                   (N)
+    motor         omega_i' = (clip(omega_c,i, omega_min, omega_max) - omega_i) / tau_m
+    allocation    [T, M_x, M_y, M_z]^T = A [T_1 ... T_n]^T,
+                  A = [[1 ...], [r_y,i ...], [-r_x,i ...], [s_i k_m / k_eta ...]]
+    rotor drag    H_i = -omega_i K v_i,   K = diag(k_d, k_d, k_z),  v_i = v_b + w_b x r_i
+                  (the blade's H-force, linear in the rotor's airspeed and proportional to
+                  omega_i ~ sqrt(T_i): "thrust-dependent"; k_z is the induced-inflow term
+                  along the axis), acting at the hub
+    flapping      M_flap,i = -k_flap omega_i (v_i x e3)
+    frame drag    D = -|v_b| C_D v_b,   C_D = diag(c_Dx, c_Dy, c_Dz)     (parasitic, at the CoM)
+
+v_b is the body's airspeed in the body frame, R^T (v - v_wind).
+
+The hot-path functions (``motor_rates``, ``body_wrench``, ``frame_drag``, ``mix``) are numba
+compiled and allocate nothing but their outputs; the layouts and the allocation matrix are
+built once, in numpy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import jit
+
+#: Saturation codes of :func:`mix`: the highest priority the mixer had to give up.
+SAT_NONE, SAT_YAW, SAT_ROLL_PITCH, SAT_THRUST = 0, 1, 2, 3
+
+
+def x_layout(arm):
+    """Arms (4, 3) and directions (4,) of an X quad with arm length ``arm`` (m): rotors at
+    +-45 deg from the body x axis, numbered front-left, front-right... as RotorPy's Crazyflie
+    (r1 = d (1, 1, 0)/sqrt 2, then clockwise seen from above), directions +1, -1, +1, -1."""
+    c = arm / np.sqrt(2.0)
+    arms = np.array([[c, c, 0.0], [c, -c, 0.0], [-c, -c, 0.0], [-c, c, 0.0]])
+    return arms, np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def plus_layout(arm):
+    """Arms (4, 3) and directions (4,) of a + quad: rotors on +x, -y, -x, +y (clockwise from
+    the front, as :func:`x_layout`), directions +1, -1, +1, -1."""
+    arms = arm * np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    return arms, np.array([1.0, -1.0, 1.0, -1.0])
+
+
+def allocation(arms, directions, k_eta, k_m):
+    """The allocation matrix A (4, n): rotor thrusts -> collective thrust and body moments.
+
+    Column i is (1, r_y,i, -r_x,i, s_i k_m / k_eta): the moment of a thrust T_i e3 at r_i is
+    r_i x T_i e3 = T_i (r_y, -r_x, 0), and its drag torque s_i k_m omega_i^2 = s_i (k_m/k_eta) T_i.
+    """
+    arms = np.asarray(arms, dtype=float)
+    return np.vstack([np.ones(len(arms)), arms[:, 1], -arms[:, 0],
+                      np.asarray(directions, dtype=float) * (k_m / k_eta)])
+
+
+def mixer_matrix(A):
+    """The mixer M (n, 4) = A^+ (the inverse for a quad): A M = I when rank A = 4, so the
+    mixer inverts the allocation exactly while no rotor saturates."""
+    return np.linalg.pinv(A)
+
+
+@jit
+def motor_rates(omega, command, tau_m, omega_min, omega_max, out):
+    """First-order motors omega_i' = (clip(c_i) - omega_i) / tau_m, written to ``out``: the
+    command is clipped to the speed limits (as RotorPy does before integrating), the speeds
+    follow it with time constant tau_m (s)."""
+    for i in range(omega.shape[0]):
+        c = min(max(command[i], omega_min), omega_max)
+        out[i] = (c - omega[i]) / tau_m
+
+
+@jit
+def frame_drag(v_b, c_d):
+    """Parasitic drag of the frame D = -|v_b| diag(c_D) v_b (N, body frame) at the CoM."""
+    s = np.sqrt(v_b[0] * v_b[0] + v_b[1] * v_b[1] + v_b[2] * v_b[2])
+    return (-s * c_d[0] * v_b[0], -s * c_d[1] * v_b[1], -s * c_d[2] * v_b[2])
+
+
+@jit
+def body_wrench(omega, arms, directions, k_eta, k_m, k_d, k_z, k_flap, c_d, v_b, w_b, aero):
+    """Force and moment of the rotors (and, with ``aero`` != 0, rotor drag, flapping and
+    frame drag) on the body, both in the body frame: (F (3-tuple, N), M (3-tuple, N m)).
+
+    F = sum_i (T_i e3 + H_i) + D,
+    M = sum_i [r_i x (T_i e3 + H_i) + s_i k_m omega_i^2 e3 + M_flap,i]   (module docstring)
+    """
+    Fx = Fy = Fz = 0.0
+    Mx = My = Mz = 0.0
+    for i in range(omega.shape[0]):
+        w = omega[i]
+        rx, ry, rz = arms[i, 0], arms[i, 1], arms[i, 2]
+        fx, fy, fz = 0.0, 0.0, k_eta * w * w
+        if aero != 0:
+            # the hub's airspeed v_i = v_b + w_b x r_i
+            vx = v_b[0] + w_b[1] * rz - w_b[2] * ry
+            vy = v_b[1] + w_b[2] * rx - w_b[0] * rz
+            vz = v_b[2] + w_b[0] * ry - w_b[1] * rx
+            fx -= w * k_d * vx
+            fy -= w * k_d * vy
+            fz -= w * k_z * vz
+            # flapping -k_flap w (v_i x e3) = -k_flap w (v_y, -v_x, 0)
+            Mx -= k_flap * w * vy
+            My += k_flap * w * vx
+        Fx += fx
+        Fy += fy
+        Fz += fz
+        Mx += ry * fz - rz * fy
+        My += rz * fx - rx * fz
+        Mz += rx * fy - ry * fx + directions[i] * k_m * w * w
+    if aero != 0:
+        D = frame_drag(v_b, c_d)
+        Fx += D[0]
+        Fy += D[1]
+        Fz += D[2]
+    return (Fx, Fy, Fz), (Mx, My, Mz)
+
+
+@jit
+def _room(f, d, lo, hi):
+    """The largest a in [0, 1] with lo <= f_i + a d_i <= hi for every rotor (f inside)."""
+    a = 1.0
+    for i in range(f.shape[0]):
+        if d[i] > 0.0:
+            a = min(a, (hi - f[i]) / d[i])
+        elif d[i] < 0.0:
+            a = min(a, (lo - f[i]) / d[i])
+    return max(a, 0.0)
+
+
+@jit
+def mix(T, M, mixer, k_eta, omega_min, omega_max, out):
+    """Rotor-speed commands (written to ``out``) for collective thrust T (N) and body moments
+    M (N m), and the saturation code (SAT_*).
+
+    Below saturation the rotor thrusts are f = mixer [T, M]^T exactly (A f = [T, M]). Above,
+    each rotor's thrust must stay in [k_eta omega_min^2, k_eta omega_max^2] and the mixer
+    keeps, in this order of priority:
+
+    1. the collective thrust T, clipped to what the rotors can give along the thrust-only
+       direction f_T = mixer [1, 0, 0, 0]^T (SAT_THRUST when clipped);
+    2. roll and pitch: f += a mixer [0, M_x, M_y, 0]^T with the largest a in [0, 1], the two
+       scaled together so the tilt keeps its direction (SAT_ROLL_PITCH when a < 1);
+    3. yaw, dropped first: f += b mixer [0, 0, 0, M_z]^T, the largest b in [0, 1]
+       (SAT_YAW when b < 1).
+
+    Then omega_c,i = sqrt(f_i / k_eta).
+    """
+    n = mixer.shape[0]
+    lo = k_eta * omega_min * omega_min
+    hi = k_eta * omega_max * omega_max
+    f = np.empty(n)
+    d = np.empty(n)
+    code = SAT_NONE
+    # 1. thrust: f = t mixer[:, 0], t the T clipped to the rotors' range along f_T
+    tmax = np.inf
+    tmin = 0.0
+    for i in range(n):
+        u = mixer[i, 0]
+        if u > 0.0:
+            tmax = min(tmax, hi / u)
+            tmin = max(tmin, lo / u)
+    t = min(max(T, tmin), tmax)
+    if t != T:
+        code = SAT_THRUST
+    for i in range(n):
+        f[i] = t * mixer[i, 0]
+    # 2. roll and pitch together
+    for i in range(n):
+        d[i] = mixer[i, 1] * M[0] + mixer[i, 2] * M[1]
+    a = _room(f, d, lo, hi)
+    if a < 1.0 and code == SAT_NONE:
+        code = SAT_ROLL_PITCH
+    for i in range(n):
+        f[i] += a * d[i]
+    # 3. yaw
+    for i in range(n):
+        d[i] = mixer[i, 3] * M[2]
+    b = _room(f, d, lo, hi)
+    if b < 1.0 and code == SAT_NONE:
+        code = SAT_YAW
+    for i in range(n):
+        out[i] = np.sqrt(max(f[i] + b * d[i], 0.0) / k_eta)
+    return code
