@@ -180,6 +180,33 @@ def test_open_loop_trajectories_match_rotorpy(command, aero):
         assert np.abs(b[0:3]).max() > 1.0
 
 
+def test_rotorpys_own_stepping_agrees_to_its_tolerance():
+    """RotorPy's Multirotor.step, as its simulator calls it (a 10 ms step of solve_ivp RK45 at
+    scipy's default rtol 1e-3, the command held, q renormalised), against our right-hand side
+    integrated tightly with the same held commands: within 1e-3 relative (measured 3.2e-4,
+    in the body rates: RotorPy's integrator error, which is why the comparisons above use
+    one integrator for both). Its motor noise (100 rad/s for the Crazyflie) is turned off."""
+    cf = _ours(CF)
+    wh = cf.hover_speed()
+    wind = np.array([1.0, -0.5, 0.2])
+    ref, ours = rotorpy_mr.Multirotor(CF, aero=True), OpenLoop(cf, aero=True)
+    ref.motor_noise = 0.0
+    st = {"x": np.zeros(3), "v": np.zeros(3), "q": np.array([0.0, 0.0, 0.0, 1.0]),
+          "w": np.zeros(3), "wind": wind, "rotor_speeds": np.full(4, wh)}
+    s = pack(omega=np.full(4, wh))
+    a, b = [], []
+    for k in range(500):
+        c = _sine(k * 0.01, wh)
+        st = ref.step(st, {"cmd_motor_speeds": c}, 0.01)
+        s = solve_ivp(lambda t, y: ours(t, y, c, wind), (0, 0.01), s, method="DOP853",
+                      rtol=1e-10, atol=1e-12).y[:, -1]
+        a.append(s)
+        b.append(np.concatenate([st["x"], st["v"], st["q"][[3, 0, 1, 2]], st["w"],
+                                 st["rotor_speeds"]]))
+    worst, _ = _blockwise(np.array(a).T, np.array(b).T)
+    assert 1e-5 < worst < 1e-3
+
+
 # -- motors and mixer -----------------------------------------------------------------------
 
 def test_motor_lag_closed_form():
