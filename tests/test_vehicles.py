@@ -244,6 +244,19 @@ def test_mixer_inverts_allocation_below_saturation(name):
         assert np.allclose(TM, [T, *M], rtol=1e-12, atol=1e-12 * Th)
 
 
+def test_mixer_of_a_hexacopter():
+    """Six rotors: the mixer is the pseudo-inverse, still exact below saturation, and the
+    same priorities hold above."""
+    ang = np.arange(6) * np.pi / 3
+    arms = 0.25 * np.column_stack([np.cos(ang), np.sin(ang), np.zeros(6)])
+    v = vehicle("thesis", arms=arms, directions=[1, -1, 1, -1, 1, -1])
+    T, M = 9.0, np.array([0.3, -0.2, 0.05])
+    omega, code, TM = _mix(v, T, M)
+    assert code == rot.SAT_NONE and np.allclose(TM, [T, *M], rtol=1e-12, atol=1e-12)
+    omega, code, TM = _mix(v, T, np.array([0.3, -0.2, 5.0]))
+    assert code == rot.SAT_YAW and np.allclose(TM[:3], [T, 0.3, -0.2], rtol=1e-12)
+
+
 def test_mixer_matches_rotorpys_ctbm():
     """RotorPy's cmd_ctbm abstraction mixes with the inverse allocation, no saturation."""
     ref = rotorpy_mr.Multirotor(CF, control_abstraction="cmd_ctbm")

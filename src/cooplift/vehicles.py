@@ -4,8 +4,8 @@ the parameters and their sources in docs/vehicles.md).
 
     >>> from cooplift.vehicles import vehicle
     >>> cf = vehicle("crazyflie")
-    >>> cf.hover_speed()        # rad/s, sqrt(m g / (n k_eta))
-    1788.5...
+    >>> round(cf.hover_speed(), 2)        # rad/s, sqrt(m g / (n k_eta))
+    1788.55
 
 ``vehicle(name, **changes)`` returns a named set, with fields replaced; every set is checked
 when it is made (:meth:`Vehicle.__post_init__`), a bad field a one-line ValueError naming it.
@@ -14,7 +14,7 @@ when it is made (:meth:`Vehicle.__post_init__`), a bad field a one-line ValueErr
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from .models import rotors as rot
 G = 9.81   # m/s^2, the gravity of RotorPy's Multirotor and of the scenarios' default
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)   # eq on array fields would be ambiguous
 class Vehicle:
     """One quadcopter, SI units. ``arms`` (n, 3): rotor hubs in the body frame from the centre
     of mass (m); ``directions`` (n,): +1 or -1, the sign of each rotor's drag torque about the
@@ -47,7 +47,7 @@ class Vehicle:
     tau_m: float
     omega_min: float
     omega_max: float
-    source: str = field(default="", compare=False)
+    source: str = ""
 
     def __post_init__(self):
         fix = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
