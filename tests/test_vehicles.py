@@ -13,9 +13,18 @@ from cooplift.models import rotors as rot
 from cooplift.models.vehicle import OpenLoop, pack
 from cooplift.vehicles import VEHICLES, vehicle
 
-rotorpy_mr = pytest.importorskip("rotorpy.vehicles.multirotor")
-from rotorpy.vehicles.crazyflie_params import quad_params as CF  # noqa: E402
-from rotorpy.vehicles.hummingbird_params import quad_params as HB  # noqa: E402
+try:   # the reference; scripts/setup-test.sh installs it, the guard is for other machines
+    import rotorpy.vehicles.multirotor as rotorpy_mr
+    from rotorpy.vehicles.crazyflie_params import quad_params as CF
+    from rotorpy.vehicles.hummingbird_params import quad_params as HB
+except ImportError:
+    rotorpy_mr = CF = HB = None
+
+
+@pytest.fixture
+def rotorpy():
+    """Skips a test that compares with RotorPy where it is not installed."""
+    return pytest.importorskip("rotorpy.vehicles.multirotor")
 
 BLOCKS = {"x": (0, 3), "v": (3, 6), "q": (6, 10), "w": (10, 13), "omega": (13, 17)}
 
@@ -52,7 +61,7 @@ def _random_state(rng, n_rotors=4):
 
 # -- the parameters -----------------------------------------------------------------------
 
-def test_crazyflie_is_rotorpys():
+def test_crazyflie_is_rotorpys(rotorpy):
     cf = vehicle("crazyflie")
     assert (cf.mass, cf.k_eta, cf.k_m, cf.k_d, cf.k_z, cf.k_flap, cf.tau_m) == (
         CF["mass"], CF["k_eta"], CF["k_m"], CF["k_d"], CF["k_z"], CF["k_flap"], CF["tau_m"])
@@ -67,7 +76,7 @@ def test_crazyflie_is_rotorpys():
     assert cf.hover_speed() == pytest.approx(1788.53, rel=2e-5)
 
 
-def test_thesis_vehicle():
+def test_thesis_vehicle(rotorpy):
     th = vehicle("thesis")
     assert th.mass == 0.75 and np.array_equal(np.diag(th.inertia), [0.0820, 0.0845, 0.1377])
     assert (th.k_eta, th.k_m, th.tau_m, th.omega_max) == (HB["k_eta"], HB["k_m"], HB["tau_m"],
@@ -76,7 +85,7 @@ def test_thesis_vehicle():
     assert 4 * th.k_eta * th.omega_max**2 / ((0.75 + 0.5) * 9.81) == pytest.approx(4.09, abs=0.01)
 
 
-def test_allocation_is_rotorpys():
+def test_allocation_is_rotorpys(rotorpy):
     for params, name in ((CF, "crazyflie"), (HB, "thesis")):
         ref = rotorpy_mr.Multirotor(params)
         A = _ours(params, name).allocation()
@@ -101,7 +110,7 @@ def _rotorpy_params(**changes):
 
 @pytest.mark.parametrize("aero", [False, True])
 @pytest.mark.parametrize("case", ["crazyflie", "hummingbird", "flapping+products"])
-def test_right_hand_side_matches_rotorpy(aero, case):
+def test_right_hand_side_matches_rotorpy(aero, case, rotorpy):
     """Both right-hand sides at the same 50 random states, commands and winds."""
     if case == "crazyflie":
         params, ours = CF, _ours(CF)
@@ -160,7 +169,7 @@ def _integrate(f, s0, breaks):
 
 @pytest.mark.parametrize("aero", [False, True])
 @pytest.mark.parametrize("command", list(COMMANDS))
-def test_open_loop_trajectories_match_rotorpy(command, aero):
+def test_open_loop_trajectories_match_rotorpy(command, aero, rotorpy):
     """The same rotor-speed commands for 5 s, from hover at rest; with aero on, in a constant
     wind (1, -0.5, 0.2) m/s so that the drag acts. Tolerance 1e-6 relative to each block's
     largest value; what is measured (< 1e-8) is the integrator's own: the two right-hand sides
@@ -180,7 +189,7 @@ def test_open_loop_trajectories_match_rotorpy(command, aero):
         assert np.abs(b[0:3]).max() > 1.0
 
 
-def test_rotorpys_own_stepping_agrees_to_its_tolerance():
+def test_rotorpys_own_stepping_agrees_to_its_tolerance(rotorpy):
     """RotorPy's Multirotor.step, as its simulator calls it (a 10 ms step of solve_ivp RK45 at
     scipy's default rtol 1e-3, the command held, q renormalised), against our right-hand side
     integrated tightly with the same held commands: within 1e-3 relative (measured 3.2e-4,
@@ -257,7 +266,7 @@ def test_mixer_of_a_hexacopter():
     assert code == rot.SAT_YAW and np.allclose(TM[:3], [T, 0.3, -0.2], rtol=1e-12)
 
 
-def test_mixer_matches_rotorpys_ctbm():
+def test_mixer_matches_rotorpys_ctbm(rotorpy):
     """RotorPy's cmd_ctbm abstraction mixes with the inverse allocation, no saturation."""
     ref = rotorpy_mr.Multirotor(CF, control_abstraction="cmd_ctbm")
     v = _ours(CF)
