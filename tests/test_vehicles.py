@@ -312,6 +312,25 @@ def test_hover_is_an_equilibrium():
     assert np.abs(f(0.0, s, s[13:])).max() < 1e-12
 
 
+def test_wind_of_disturbances_acts_through_the_drag():
+    """disturbances.py's wind (a constant 3 m/s plus a 1-cos gust, at its peak 2 m/s across)
+    on a Crazyflie hovering level at rest: the airspeed is -w, so the rotors' drag is
+    4 omega_h diag(k_d, k_d, k_z) w and the frame's |w| C_D w; the arms sum to zero, so no
+    moment."""
+    from cooplift import disturbances as dist
+    v = vehicle("crazyflie")
+    d = dist.pack(1, wind_mean=(3.0, 0.0, 0.0), gust=(1.0, 2.0, 0.0, 2.0, 0.0))
+    w = np.array(dist.wind(2.0, d, 1))
+    assert np.allclose(w, [3.0, 2.0, 0.0], rtol=1e-15)
+    wh = v.hover_speed()
+    s = pack(omega=np.full(4, wh))
+    rates = OpenLoop(v, aero=True)(2.0, s, s[13:], w)
+    expect = (4 * wh * np.array([v.k_d, v.k_d, v.k_z]) * w + np.linalg.norm(w) * v.c_d * w) / v.mass
+    assert np.allclose(rates[3:6], expect, rtol=1e-12, atol=1e-12)
+    assert np.abs(rates[10:13]).max() < 1e-9 and rates[3] > 2.5   # 2.54 m/s^2 downwind
+    assert np.array_equal(OpenLoop(v, aero=False)(2.0, s, s[13:], w)[3:6], np.zeros(3))
+
+
 # -- bad input ------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("changes, field", [
