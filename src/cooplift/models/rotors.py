@@ -22,8 +22,8 @@ s_i k_m omega_i^2 about +z (RotorPy's ``rotor_directions``).
 v_b is the body's airspeed in the body frame, R^T (v - v_wind).
 
 The hot-path functions (``motor_rates``, ``body_wrench``, ``frame_drag``, ``mix``) are numba
-compiled and allocate nothing but their outputs; the layouts and the allocation matrix are
-built once, in numpy.
+compiled and allocate nothing (tuples out, or written into the caller's array at an offset, as
+the other models do); the layouts and the allocation matrix are built once, in numpy.
 """
 
 from __future__ import annotations
@@ -70,13 +70,13 @@ def mixer_matrix(A):
 
 
 @jit
-def motor_rates(omega, command, tau_m, omega_min, omega_max, out):
-    """First-order motors omega_i' = (clip(c_i) - omega_i) / tau_m, written to ``out``: the
-    command is clipped to the speed limits (as RotorPy does before integrating), the speeds
-    follow it with time constant tau_m (s)."""
-    for i in range(omega.shape[0]):
+def motor_rates(y, k, command, tau_m, omega_min, omega_max, out, ko):
+    """First-order motors omega_i' = (clip(c_i) - omega_i) / tau_m for the speeds y[k:k+n],
+    written to out[ko:ko+n] (n = len(command)): the command is clipped to the speed limits
+    (as RotorPy does before integrating), the speeds follow it with time constant tau_m (s)."""
+    for i in range(command.shape[0]):
         c = min(max(command[i], omega_min), omega_max)
-        out[i] = (c - omega[i]) / tau_m
+        out[ko + i] = (c - y[k + i]) / tau_m
 
 
 @jit
@@ -87,17 +87,18 @@ def frame_drag(v_b, c_d):
 
 
 @jit
-def body_wrench(omega, arms, directions, k_eta, k_m, k_d, k_z, k_flap, c_d, v_b, w_b, aero):
-    """Force and moment of the rotors (and, with ``aero`` != 0, rotor drag, flapping and
-    frame drag) on the body, both in the body frame: (F (3-tuple, N), M (3-tuple, N m)).
+def body_wrench(y, k, arms, directions, k_eta, k_m, k_d, k_z, k_flap, c_d, v_b, w_b, aero):
+    """Force and moment of the rotors spinning at y[k:k+n] (n = len(arms)) (and, with
+    ``aero`` != 0, rotor drag, flapping and frame drag) on the body, both in the body frame:
+    (F (3-tuple, N), M (3-tuple, N m)).
 
     F = sum_i (T_i e3 + H_i) + D,
     M = sum_i [r_i x (T_i e3 + H_i) + s_i k_m omega_i^2 e3 + M_flap,i]   (module docstring)
     """
     Fx = Fy = Fz = 0.0
     Mx = My = Mz = 0.0
-    for i in range(omega.shape[0]):
-        w = omega[i]
+    for i in range(arms.shape[0]):
+        w = y[k + i]
         rx, ry, rz = arms[i, 0], arms[i, 1], arms[i, 2]
         fx, fy, fz = 0.0, 0.0, k_eta * w * w
         if aero != 0:
@@ -126,15 +127,20 @@ def body_wrench(omega, arms, directions, k_eta, k_m, k_d, k_z, k_flap, c_d, v_b,
 
 
 @jit
-def _room(f, d, lo, hi):
-    """The largest a in [0, 1] with lo <= f_i + a d_i <= hi for every rotor (f inside)."""
-    a = 1.0
-    for i in range(f.shape[0]):
-        if d[i] > 0.0:
-            a = min(a, (hi - f[i]) / d[i])
-        elif d[i] < 0.0:
-            a = min(a, (lo - f[i]) / d[i])
-    return max(a, 0.0)
+def _room(mixer, t, a, M, col, lo, hi):
+    """The largest b in [0, 1] with lo <= f_i + b d_i <= hi for every rotor, where
+    f_i = t mixer[i, 0] + a (mixer[i, 1] M_x + mixer[i, 2] M_y) is inside the limits and d_i is
+    the column ``col`` (1: roll and pitch, 3: yaw) applied to M."""
+    b = 1.0
+    for i in range(mixer.shape[0]):
+        rp = mixer[i, 1] * M[0] + mixer[i, 2] * M[1]
+        f = t * mixer[i, 0] + a * rp
+        d = rp if col == 1 else mixer[i, 3] * M[2]
+        if d > 0.0:
+            b = min(b, (hi - f) / d)
+        elif d < 0.0:
+            b = min(b, (lo - f) / d)
+    return max(b, 0.0)
 
 
 @jit
@@ -153,18 +159,15 @@ def mix(T, M, mixer, k_eta, omega_min, omega_max, out):
     3. yaw, dropped first: f += b mixer [0, 0, 0, M_z]^T, the largest b in [0, 1]
        (SAT_YAW when b < 1).
 
-    Then omega_c,i = sqrt(f_i / k_eta).
+    Then omega_c,i = sqrt(f_i / k_eta). Nothing is allocated: f is recomputed from (t, a, b).
     """
-    n = mixer.shape[0]
     lo = k_eta * omega_min * omega_min
     hi = k_eta * omega_max * omega_max
-    f = np.empty(n)
-    d = np.empty(n)
     code = SAT_NONE
     # 1. thrust: f = t mixer[:, 0], t the T clipped to the rotors' range along f_T
     tmax = np.inf
     tmin = 0.0
-    for i in range(n):
+    for i in range(mixer.shape[0]):
         u = mixer[i, 0]
         if u > 0.0:
             tmax = min(tmax, hi / u)
@@ -172,22 +175,15 @@ def mix(T, M, mixer, k_eta, omega_min, omega_max, out):
     t = min(max(T, tmin), tmax)
     if t != T:
         code = SAT_THRUST
-    for i in range(n):
-        f[i] = t * mixer[i, 0]
-    # 2. roll and pitch together
-    for i in range(n):
-        d[i] = mixer[i, 1] * M[0] + mixer[i, 2] * M[1]
-    a = _room(f, d, lo, hi)
+    # 2. roll and pitch together, 3. yaw
+    a = _room(mixer, t, 0.0, M, 1, lo, hi)
     if a < 1.0 and code == SAT_NONE:
         code = SAT_ROLL_PITCH
-    for i in range(n):
-        f[i] += a * d[i]
-    # 3. yaw
-    for i in range(n):
-        d[i] = mixer[i, 3] * M[2]
-    b = _room(f, d, lo, hi)
+    b = _room(mixer, t, a, M, 3, lo, hi)
     if b < 1.0 and code == SAT_NONE:
         code = SAT_YAW
-    for i in range(n):
-        out[i] = np.sqrt(max(f[i] + b * d[i], 0.0) / k_eta)
+    for i in range(mixer.shape[0]):
+        f = (t * mixer[i, 0] + a * (mixer[i, 1] * M[0] + mixer[i, 2] * M[1])
+             + b * mixer[i, 3] * M[2])
+        out[i] = np.sqrt(max(f, 0.0) / k_eta)
     return code

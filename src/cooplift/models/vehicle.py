@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import geometry as geo
+from .. import vec3 as v3
 from ..jit import jit
 from . import rotors as rot
 
@@ -52,59 +54,37 @@ def pack(x=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), q=(1.0, 0.0, 0.0, 0.0), w=(0.0, 0
 
 
 @jit
-def rotation(q):
-    """Rotation matrix (3, 3) of the quaternion q[0:4] = [q0, qv] normalised (body -> inertial)."""
-    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    a, b, c, d = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    R = np.empty((3, 3))
-    R[0, 0] = 1.0 - 2.0 * (c * c + d * d)
-    R[0, 1] = 2.0 * (b * c - a * d)
-    R[0, 2] = 2.0 * (b * d + a * c)
-    R[1, 0] = 2.0 * (b * c + a * d)
-    R[1, 1] = 1.0 - 2.0 * (b * b + d * d)
-    R[1, 2] = 2.0 * (c * d - a * b)
-    R[2, 0] = 2.0 * (b * d - a * c)
-    R[2, 1] = 2.0 * (c * d + a * b)
-    R[2, 2] = 1.0 - 2.0 * (b * b + c * c)
-    return R
-
-
-@jit
 def rates(s, command, wind, c, J, J_inv, arms, directions, out):
     """The right-hand side s' (module docstring) written to ``out``, for rotor-speed commands
-    ``command`` (n, rad/s) and the wind ``wind`` (3, inertial, m/s)."""
-    q = s[S_Q:S_Q + 4]
-    w = s[S_W:S_W + 3]
-    omega = s[S_OMEGA:]
-    R = rotation(q)
-    # airspeed in the body frame, v_b = R^T (v - v_wind)
-    ax, ay, az = s[3] - wind[0], s[4] - wind[1], s[5] - wind[2]
-    v_b = np.empty(3)
-    for k in range(3):
-        v_b[k] = R[0, k] * ax + R[1, k] * ay + R[2, k] * az
-    F, M = rot.body_wrench(omega, arms, directions, c[C_KETA], c[C_KM], c[C_KD], c[C_KZ],
-                           c[C_KFLAP], c[C_CD:C_CD + 3], v_b, w, c[C_AERO])
+    ``command`` (n, rad/s) and the wind ``wind`` (3, inertial, m/s). Allocates nothing."""
+    q0, q1, q2, q3 = s[S_Q], s[S_Q + 1], s[S_Q + 2], s[S_Q + 3]
+    qq = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    r = 1.0 / np.sqrt(qq)
+    R = geo.quat_rot((q0 * r, q1 * r, q2 * r, q3 * r))   # of q / |q|, as RotorPy's
+    w = (s[S_W], s[S_W + 1], s[S_W + 2])
+    v_b = v3.mtv(R, (s[S_V] - wind[0], s[S_V + 1] - wind[1], s[S_V + 2] - wind[2]))
+    F, M = rot.body_wrench(s, S_OMEGA, arms, directions, c[C_KETA], c[C_KM], c[C_KD], c[C_KZ],
+                           c[C_KFLAP], (c[C_CD], c[C_CD + 1], c[C_CD + 2]), v_b, w, c[C_AERO])
+    a = v3.mv(R, F)
     m = c[C_MASS]
     for k in range(3):
         out[S_X + k] = s[S_V + k]
-        out[S_V + k] = (R[k, 0] * F[0] + R[k, 1] * F[1] + R[k, 2] * F[2]) / m
+        out[S_V + k] = a[k] / m
     out[S_V + 2] -= c[C_G]
     # q' = 1/2 q * (0, w) - 2 (|q|^2 - 1) q
-    e = 2.0 * (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] - 1.0)
-    out[S_Q] = -0.5 * (q[1] * w[0] + q[2] * w[1] + q[3] * w[2]) - e * q[0]
-    out[S_Q + 1] = 0.5 * (q[0] * w[0] + q[2] * w[2] - q[3] * w[1]) - e * q[1]
-    out[S_Q + 2] = 0.5 * (q[0] * w[1] + q[3] * w[0] - q[1] * w[2]) - e * q[2]
-    out[S_Q + 3] = 0.5 * (q[0] * w[2] + q[1] * w[1] - q[2] * w[0]) - e * q[3]
+    e = 2.0 * (qq - 1.0)
+    out[S_Q] = -0.5 * (q1 * w[0] + q2 * w[1] + q3 * w[2]) - e * q0
+    out[S_Q + 1] = 0.5 * (q0 * w[0] + q2 * w[2] - q3 * w[1]) - e * q1
+    out[S_Q + 2] = 0.5 * (q0 * w[1] + q3 * w[0] - q1 * w[2]) - e * q2
+    out[S_Q + 3] = 0.5 * (q0 * w[2] + q1 * w[1] - q2 * w[0]) - e * q3
     # w' = J^-1 (M - w x J w)
-    Jw0 = J[0, 0] * w[0] + J[0, 1] * w[1] + J[0, 2] * w[2]
-    Jw1 = J[1, 0] * w[0] + J[1, 1] * w[1] + J[1, 2] * w[2]
-    Jw2 = J[2, 0] * w[0] + J[2, 1] * w[1] + J[2, 2] * w[2]
-    t0 = M[0] - (w[1] * Jw2 - w[2] * Jw1)
-    t1 = M[1] - (w[2] * Jw0 - w[0] * Jw2)
-    t2 = M[2] - (w[0] * Jw1 - w[1] * Jw0)
+    Jw = (J[0, 0] * w[0] + J[0, 1] * w[1] + J[0, 2] * w[2],
+          J[1, 0] * w[0] + J[1, 1] * w[1] + J[1, 2] * w[2],
+          J[2, 0] * w[0] + J[2, 1] * w[1] + J[2, 2] * w[2])
+    t = v3.sub(M, v3.cross(w, Jw))
     for k in range(3):
-        out[S_W + k] = J_inv[k, 0] * t0 + J_inv[k, 1] * t1 + J_inv[k, 2] * t2
-    rot.motor_rates(omega, command, c[C_TAU], c[C_WMIN], c[C_WMAX], out[S_OMEGA:])
+        out[S_W + k] = J_inv[k, 0] * t[0] + J_inv[k, 1] * t[1] + J_inv[k, 2] * t[2]
+    rot.motor_rates(s, S_OMEGA, command, c[C_TAU], c[C_WMIN], c[C_WMAX], out, S_OMEGA)
 
 
 class OpenLoop:
