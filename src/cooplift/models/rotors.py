@@ -1,6 +1,6 @@
 """Rotors: layout, thrust and drag torque, motor lag, the allocation matrix and the mixer,
 rotor and frame drag. The model is RotorPy's (S. Folk et al., "RotorPy: A Python-based
-Multirotor Simulator with Aerodynamics for Education and Research", 2023, Sec. III;
+Multirotor Simulator with Aerodynamics for Education and Research", 2023;
 ``rotorpy.vehicles.multirotor``, version 1.1.1), written again for cooplift and checked
 against it (tests/test_vehicles.py, docs/vehicles.md).
 
