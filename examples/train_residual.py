@@ -13,18 +13,21 @@ environment takes. SB3 steps ``--envs`` copies through its own ``DummyVecEnv`` (
 ``TransportVectorEnv`` has Gymnasium's next-step autoreset, SB3's VecEnv resets in the same
 step: the copies here are cheap next to PPO's own work, so the simpler route is taken).
 
-Written to ``--out``: ``model.zip`` (the PPO policy), ``vecnormalize.pkl`` (SB3's
+Written to ``--out``: ``model.zip`` (the PPO policy at the end), ``best_model.zip`` (the
+checkpoint with the best learning-curve evaluation, on seeds 20000 + i, not the final
+evaluation's), ``vecnormalize.pkl`` (SB3's
 observation normalization the policy was trained behind), ``learning_curve.csv`` (timesteps, mean
 training episode reward), ``learning_curve.png``, ``evaluation.csv`` (one row per policy and
 evaluation episode), ``summary.json`` (arguments, seed, wall times, the comparison) and
-``comparison.md`` (the comparison table). The evaluation runs both policies on the same
+``comparison.md`` (the comparison table). The evaluation runs the three policies on the same
 fixed, seeded randomized episodes (seeds ``--eval-seed`` + 0, 1, ...), the learned one with
-its deterministic (mean) action.
+their deterministic (mean) action.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import csv
 import json
 import math
@@ -133,7 +136,7 @@ def environment_spec(a) -> tuple[dict, list]:
 
     try:
         base = cl.load_scenario(str(a.scenario))
-    except Exception as e:   # ScenarioError: one line naming the scenario
+    except (cl.ScenarioError, OSError, ValueError) as e:   # one line naming the scenario
         raise ArgumentError(f"--scenario: {e}") from None
     if base.payload is None or not getattr(base.payload, "mass", None):
         raise ArgumentError(f"--scenario: {a.scenario} has no payload mass to randomize")
@@ -234,36 +237,40 @@ def summarize(rows, names) -> dict:
             x = np.array([r[key] for r in by[n]], dtype=float)
             entry[n] = {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if len(x) > 1
                         else 0.0}
-        if len(names) == 2:
-            d = (np.array([r[key] for r in by[names[1]]])
+        for n in names[1:]:   # paired with the law (names[0]) on the same episodes
+            d = (np.array([r[key] for r in by[n]])
                  - np.array([r[key] for r in by[names[0]]]))
-            entry["paired_difference"] = {"mean": float(d.mean()),
-                                          "std": float(d.std(ddof=1)) if len(d) > 1 else 0.0}
+            entry[f"{n} - law"] = {"mean": float(d.mean()),
+                                   "std": float(d.std(ddof=1)) if len(d) > 1 else 0.0}
         out[key] = entry
     for n in names:
         out.setdefault("terminated", {})[n] = sum(bool(r["termination"]) for r in by[n])
-    if len(names) == 2:
-        law, learned = by[names[0]], by[names[1]]
-        out["learned_better_reward_episodes"] = sum(b["reward"] > a["reward"]
-                                                    for a, b in zip(law, learned))
+    for n in names[1:]:
+        out.setdefault("better_reward_episodes", {})[n] = sum(
+            b["reward"] > a["reward"] for a, b in zip(by[names[0]], by[n]))
     return out
 
 
-def table(summary, names) -> str:
+def table(summary, names, seeds) -> str:
     def f(m):
         s = max(abs(m["mean"]), m["std"])
         digits = 3 if s >= 1 else 4
         return f"{m['mean']:.{digits}g} ± {m['std']:.{digits - 1}g}"
 
-    head = "| metric (mean ± std over episodes) | " + " | ".join(names)
-    head += " | learned − law (paired) |\n|---|" + "---|" * (len(names) + 1) + "\n"
+    head = ("| metric (mean ± std over episodes) | " + " | ".join(names) + " | "
+            + " | ".join(f"{n.rsplit(' ', 1)[-1]} − law (paired)" for n in names[1:])
+            + " |\n|---|"
+            + "---|" * (2 * len(names) - 1) + "\n")
     lines = []
     for key, label in METRICS:
         e = summary[key]
-        cells = [f(e[n]) for n in names] + [f(e["paired_difference"])]
+        cells = [f(e[n]) for n in names] + [f(e[f"{n} - law"]) for n in names[1:]]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines.append("| episodes terminated early | " + " | ".join(
-        str(summary["terminated"][n]) for n in names) + " | |")
+        str(summary["terminated"][n]) for n in names) + " |" + " |" * (len(names) - 1))
+    lines.append("| episodes with a higher reward than the law | | " + " | ".join(
+        f"{summary['better_reward_episodes'][n]} of {len(seeds)}" for n in names[1:])
+        + " |" + " |" * (len(names) - 1))
     return head + "\n".join(lines) + "\n"
 
 
@@ -328,7 +335,8 @@ def main(argv=None) -> int:
 
     zero = np.zeros(probe.action_space.shape, np.float32)
     curve_seeds = [20_000 + i for i in range(a.curve_episodes)]
-    learned = lambda obs: model.predict(vec.normalize_obs(obs), deterministic=True)[0]  # noqa
+    learned = lambda obs: model.predict(vec.normalize_obs(obs), deterministic=True)[0]
+    best = {"reward": -np.inf, "timesteps": None, "obs_rms": None}
     law_curve = float(np.mean([run_episode(probe, s, lambda obs: zero, 0.0)["reward"]
                                for s in curve_seeds]))
 
@@ -351,6 +359,9 @@ def main(argv=None) -> int:
                 ev = float(np.mean([run_episode(probe, s, learned, 0.0)["reward"]
                                     for s in curve_seeds]))
                 self.next_eval = n + a.curve_every
+                if ev > best["reward"]:   # the best checkpoint on the curve episodes
+                    self.model.save(a.out / "best_model.zip")
+                    best.update(reward=ev, timesteps=n, obs_rms=copy.deepcopy(vec.obs_rms))
             elapsed = time.perf_counter() - start
             row = {"timesteps": n, "episodes": len(curve_episodes),
                    "mean_episode_reward": float(np.mean(recent)) if recent else float("nan"),
@@ -378,14 +389,20 @@ def main(argv=None) -> int:
 
     # evaluation: the same seeded randomized episodes for both policies
     seeds = [a.eval_seed + i for i in range(a.eval_episodes)]
-    names = ["thesis law alone", "law + learned residual"]
+    best_model = PPO.load(a.out / "best_model.zip", device="cpu")
+    rms, eps = best["obs_rms"], vec.epsilon
+
+    def best_policy(obs):
+        z = np.clip((obs - rms.mean) / np.sqrt(rms.var + eps), -vec.clip_obs, vec.clip_obs)
+        return best_model.predict(z.astype(np.float32), deterministic=True)[0]
+
+    names = ["law alone", "law + residual, final", "law + residual, best checkpoint"]
+    print(f"best checkpoint: {best['timesteps']} steps (curve reward {best['reward']:.3f})")
     t1 = time.perf_counter()
-    rows = evaluate(probe, {names[0]: lambda obs: zero,
-                            names[1]: learned},
-                    seeds, 0.3 * a.episode)
+    rows = evaluate(probe, {names[0]: lambda obs: zero, names[1]: learned,
+                            names[2]: best_policy}, seeds, 0.3 * a.episode)
     eval_s = time.perf_counter() - t1
     summary = summarize(rows, names)
-    law_r = summary["reward"][names[0]]
 
     with open(a.out / "learning_curve.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -402,7 +419,7 @@ def main(argv=None) -> int:
         w.writerows(rows)
     figs = [a.out / "learning_curve.png"] + ([a.figure] if a.figure else [])
     plot(curve, law_curve, figs, a)
-    md = table(summary, names)
+    md = table(summary, names, seeds)
     (a.out / "comparison.md").write_text(md)
     import gymnasium
     import stable_baselines3
@@ -412,6 +429,7 @@ def main(argv=None) -> int:
         "overrides": overrides, "randomize": spec, "eval_seeds": seeds,
         "train_seconds": train_s, "eval_seconds": eval_s,
         "training_episodes": len(curve_episodes),
+        "best_checkpoint": {"timesteps": best["timesteps"], "curve_reward": best["reward"]},
         "versions": {"python": platform.python_version(), "torch": torch.__version__,
                      "stable_baselines3": stable_baselines3.__version__,
                      "gymnasium": gymnasium.__version__, "numpy": np.__version__},
@@ -419,8 +437,7 @@ def main(argv=None) -> int:
     print(f"\nevaluation on {len(seeds)} seeded randomized episodes (seeds {seeds[0]}.."
           f"{seeds[-1]}), {eval_s:.1f} s:\n")
     print(md)
-    print(f"learned residual better in reward on {summary['learned_better_reward_episodes']} "
-          f"of {len(seeds)} episodes; outputs in {a.out}/")
+    print(f"outputs in {a.out}/")
     return 0
 
 
