@@ -5,7 +5,7 @@ domain-randomized payload mass and wind, and compare it with the law alone (docs
     python examples/train_residual.py --timesteps 2500000 --seed 0 --out runs/residual
 
 (the run of docs/learning.md: 11-15 min on 2 shared cores; the default 300000 steps is a
-quick look, about 2 min, whose policy barely departs from the law)
+quick look, about 2 min: at 300000 steps that run's policy was still below the law)
 
 The environment is ``TransportEnv(action="residual")``: each agent's force command is the
 scenario's law plus ``0.2 F_h,i a_i``, so a zero action is the thesis law itself. Each reset
