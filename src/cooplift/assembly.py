@@ -16,28 +16,36 @@ from .cable_statics import distribution
 from .control.cable import CableLaw
 from .control.force import Adaptive
 from .control.manipulator import Manipulators
+from .control.manipulator_dynamic import InnerLoop
 from .control.payload_attitude import (FD_RATE_EXACT, FD_RATE_ZERO, MOMENT_CONSISTENT,
                                        MOMENT_PRINTED, AttitudeLaw, attachment_constants)
 from .geometry import euler_to_R, quat_to_R
 from .graph import laplacian, link_dropped
 from .models import contact
+from .models.arm_dynamics import ArmDynamics
 from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
 from .params import AGENT_PARAMS, P_CB, P_CP, Core
 from .schema import Scenario, cable_start
 from .state import Layout
-from .system import ATTITUDE_LOOPS, Params
+from .system import ATTITUDE_LOOPS, Dynamic, Params
 
 #: q-index of the third coordinate of the partial inverse (6.53).
-ARM_COLUMNS = {"phi": 3, "eta1": 6, "eta2": 7}
+ARM_COLUMNS = {"phi": 3, "eta1": 6, "eta2": 7, "joints": -1}   # joints: x_c, eta_1, eta_2
 
 
 def state_layout(sc: Scenario) -> Layout:
     """Where each state of a run of ``sc`` is (state.Layout)."""
-    return Layout(sc.n, "arm" if sc.manipulator else ATTITUDE_LOOPS[sc.attitude.loop][2],
-                  sc.payload.kind, sc.control.law in ("adaptive", "consensus"),
-                  bool(sc.sensing and sc.sensing.differentiator))
+    dynamic = _dynamic_level(sc)
+    agent = ("arm_dynamic" if dynamic else "arm") if sc.manipulator else \
+        ATTITUDE_LOOPS[sc.attitude.loop][2]
+    return Layout(sc.n, agent, sc.payload.kind, sc.control.law in ("adaptive", "consensus"),
+                  bool(sc.sensing and sc.sensing.differentiator), reference=dynamic)
+
+
+def _dynamic_level(sc: Scenario) -> bool:
+    return sc.manipulator is not None and sc.manipulator.level == "dynamic"
 
 
 def build(sc: Scenario) -> tuple[Params, np.ndarray]:
@@ -65,7 +73,29 @@ def params(sc: Scenario) -> Params:
                           gain=np.full(sc.n, arms.gain), column=ARM_COLUMNS[arms.redundancy],
                           threshold=arms.singular_threshold) if arms else None,
         hooks=_hooks(sc), cable=_cables(sc) if sc.cable else None,
-        carry=_carry(sc) if sc.control.law == "cable" else None, **components)
+        carry=_carry(sc) if sc.control.law == "cable" else None,
+        dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None, **components)
+
+
+def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:
+    """The full dynamics' limits and inner loop (models/arm_dynamics.py,
+    control/manipulator_dynamic.py); the controller's model has its link masses off by
+    ``mass_error``."""
+    d, arm = sc.manipulator.dynamic, sc.manipulator
+    true = arm.params(sc.simulation.gravity)
+    wrong = arm.model_copy(update={"link_masses": [m * (1.0 + d.mass_error)
+                                                   for m in arm.link_masses]})
+    model = wrong.params(sc.simulation.gravity) if d.mass_error else true
+    lo, hi = zip(*d.joint_limits)
+    return Dynamic(
+        plant=ArmDynamics(rotor_max=float(d.rotor_thrust_limit), torque_max=float(d.torque_limit),
+                          joint_lo=tuple(map(float, lo)), joint_hi=tuple(map(float, hi))),
+        loop=InnerLoop(model=np.tile(model.to_array(), (sc.n, 1)),
+                       gains=(float(d.bandwidth), float(d.attitude_bandwidth), float(d.damping),
+                              float(d.yaw_bandwidth), float(d.max_tilt),
+                              float(d.joint_bandwidth)),
+                       contact_scale=1.0 + float(d.payload_error),
+                       reference_at=layout.reference_at))
 
 
 def _cables(sc: Scenario) -> Cables:
@@ -247,6 +277,8 @@ def initial_state(sc: Scenario, p: Params, layout: Layout) -> np.ndarray:
             put("M_hat", a.mass_estimate, i)
         if sc.manipulator is not None:
             put("q", sc.manipulator.q0(a), i)
+            if p.dynamic is not None:   # at rest, the reference at q_i(0)
+                put("q_ref", sc.manipulator.q0(a), i)
             continue
         if sc.cable is not None:
             put("x", cable_start(sc, i), i)

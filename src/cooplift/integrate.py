@@ -22,7 +22,7 @@ from scipy.integrate import DOP853
 
 from . import plant, signals
 from .control.external import EXT_OFF, External
-from .jit import inline, jit, kernel
+from .jit import inline, jit, kernel, kernel_nrt
 from .params import Core
 from .status import NONFINITE, OK, STEP_LIMIT
 from .system import closed_loop
@@ -115,8 +115,8 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
     T, Y, S = out
     T[0], Y[0] = t0, y0
     w.y[:] = y0
-    rows = _steps(w.y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, w.status,
-                  w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
+    rows = _for(p, _steps)(w.y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, w.status,
+                           w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
     return T, Y, S, rows, w.status.copy()
 
 
@@ -128,7 +128,7 @@ def fixed_step(y0, t0, dt, n_out, stride, p, tableau, log=True, hold=0, u=None, 
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
            ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
-           cable, carry, external):
+           cable, carry, external, dynamic):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -162,7 +162,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks, cable, carry, external)
+                                law, arms, hooks, cable, carry, external, dynamic)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -214,8 +214,9 @@ class _Evaluator:
         w = self.w
         self.args = (w.y, 0.0, 0.0, 1, 0, False, A, B, C, self.T, np.empty((2, w.y.size)),
                      self.S, w.status, w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
-        _steps(*self.args)   # compile, or load from the cache
-        self.call = _steps.overloads[tuple(typeof(a) for a in self.args)].entry_point
+        steps = _for(p, _steps)
+        steps(*self.args)   # compile, or load from the cache
+        self.call = steps.overloads[tuple(typeof(a) for a in self.args)].entry_point
 
     def __call__(self, t, y):
         w = self.w
@@ -266,7 +267,7 @@ def step(y, t, u, n, dt, p, tableau):
 @kernel
 def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
             hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
-            cable, carry):
+            cable, carry, dynamic):
     """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
     records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
     controllers running at every stage and agent i's force command set from outside by
@@ -290,16 +291,16 @@ def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c
         if hooks is None:
             _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
                   F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None,
-                  cable, carry)
+                  cable, carry, dynamic)
         else:
             _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
                   F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
-                  hooks[k], cable, carry)
+                  hooks[k], cable, carry, dynamic)
 
 
 @inline
 def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
-          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry):
+          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, dynamic):
     """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
     evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
     # (A, B, C) in one argument: a call of more than 30 arguments compiles to a *args call,
@@ -330,7 +331,7 @@ def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
         closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
                     L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
                     evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-                    arms, hooks, cable, carry, off if e == stages else held)
+                    arms, hooks, cable, carry, off if e == stages else held, dynamic)
         e += 1
         if e <= stages and st == B.size - 1:   # the step's last stage: advance
             for c in range(m):
@@ -440,15 +441,15 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
     Y[0] = y0
     w.y[:] = y0
     counts = np.zeros(2, dtype=np.int64)
-    _dopri5(w.y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, w.status,
-            w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, np.empty(y0.size), counts, *p)
+    _for(p, _dopri5)(w.y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, w.status,
+                     w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, np.empty(y0.size), counts, *p)
     return t_out, Y, S, int(counts[0]), w.status.copy(), int(counts[1])
 
 
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks, cable, carry, external):
+            arms, hooks, cable, carry, external, dynamic):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -462,7 +463,8 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         if last:
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, external)
+                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, external,
+                            dynamic)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -486,7 +488,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
                             rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
-                            carry, external)
+                            carry, external, dynamic)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]
@@ -520,3 +522,13 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         for c in range(m):
             Y[k + 1, c] = y[c]
     counts[1] = steps
+
+
+# The same kernels with reference counting, for the structures whose models allocate (the
+# aerial manipulators on their full dynamics); each structure has its own cache entry.
+_NRT = {_steps: kernel_nrt(_steps.py_func), _dopri5: kernel_nrt(_dopri5.py_func)}
+
+
+def _for(p, k):
+    """Kernel ``k``, or its reference-counting twin when ``p`` has the full-dynamics arms."""
+    return _NRT[k] if getattr(p, "dynamic", None) is not None else k

@@ -129,3 +129,7 @@ class _Compiler(CompilerBase):
 
 
 kernel = njit(cache=True, error_model="numpy", _nrt=False, nogil=True, pipeline_class=_Compiler)
+#: A kernel with reference counting, for a structure whose models allocate arrays (the
+#: aerial manipulators' full dynamics, models/manipulator.py): without it, numba refuses a
+#: callee that returns a new array.
+kernel_nrt = njit(cache=True, error_model="numpy", nogil=True, pipeline_class=_Compiler)

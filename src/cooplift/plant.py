@@ -30,14 +30,15 @@ from .models import contact
 from .models.payload import deformation, point_mass_acceleration
 from .models.quadrotor import (contact_torque_body, euler_attitude_acceleration,
                                translational_acceleration)
+from .models import arm_dynamics as arm_dyn
 from .models.manipulator import kinematics
 from .models.rigid_payload import angular_acceleration
 from .params import P_CB, P_CP, P_J, P_M, P_R, P_RHO
 from .signals import (G_AC, G_DRAGC, G_FS, G_OMC, G_OMC1, G_Q, G_VC, G_WIND, G_XC, NS_AGENT,
                       S_ACC, S_ARM, S_B3, S_DRAG, S_EUL, S_F, S_F1, S_FA, S_JA, S_JC, S_Q, S_QD,
-                      S_R, S_T, S_V, S_X, S_Z, S_CT, S_TEN, S_TAUT, S_CL, G_FLOOR)
-from .state import AQ, ATT, OMC, QC, V, VC, X, XC
-from .status import BOUND, GIMBAL_LOCK, NONFINITE, fail
+                      S_R, S_T, S_V, S_X, S_Z, S_CT, S_TEN, S_TAUT, S_CL, G_FLOOR, S_ROT)
+from .state import AQ, AQD, ATT, OMC, QC, V, VC, X, XC
+from .status import BOUND, GIMBAL_LOCK, JOINT_LIMIT, NONFINITE, fail
 from .vec3 import ZERO, at3, get3, put3
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -183,7 +184,7 @@ def acceleration(t, i, F, sig, core, hooks):
 
 @inline
 def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid, arms,
-                hooks, cable):
+                hooks, cable, dynamic):
     """Rates of agent i's plant states under its input ``u_i`` (state.INPUT_BLOCKS).
 
     Quadrotors: m_i x_i'' = F_i - f_i - m_i g e3 (2.8), less the drag, with the rotor force
@@ -191,16 +192,29 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
     and the attitude: Euler angles (2.14) under the torques plus the felt contact torque
     (5.14), or R_i' = R_i hat(Omega_i), J Omega_i' = M_i - Omega_i x J Omega_i (2.25), (2.27);
     with the attitude following the command at once, u_i is the rotor force itself. Aerial
-    manipulators at the kinematic level: q_i' = u_i.
+    manipulators at the kinematic level: q_i' = u_i; on their full dynamics (``dynamic``):
+    M q'' + C q' + G = Xi f_u - J_a^T f_i (6.41), (6.45) under the rotor forces and joint
+    torques u_i, limited (models/arm_dynamics.py), stopped when a joint leaves its travel.
     """
     A, b, o, k = core.agent, i * core.na, i * NS_AGENT, i * core.nu
     if arms is not None:
-        for j in range(8):
-            dydt[b + AQ + j] = u[k + j]
+        if dynamic is not None:
+            ad = dynamic.plant
+            arm_dyn.rates(arms.arm, i, y, b + AQ, get3(sig, o + S_F), u, k, ad.rotor_max,
+                          ad.torque_max, dydt, sig, o + S_ROT)
+            for j in range(2):
+                eta = y[b + AQ + 6 + j]
+                if not (ad.joint_lo[j] <= eta <= ad.joint_hi[j]):
+                    fail(status, JOINT_LIMIT, i, eta)
+            if gimbal_margin(y[b + AQ + 4]) < 1e-3:
+                fail(status, GIMBAL_LOCK, i, y[b + AQ + 4])
+        else:
+            for j in range(8):
+                dydt[b + AQ + j] = u[k + j]
         if log:
             for j in range(8):
                 sig[o + S_Q + j] = y[b + AQ + j]
-                sig[o + S_QD + j] = u[k + j]
+                sig[o + S_QD + j] = u[k + j] if dynamic is None else y[b + AQD + j]
             sig[o + S_JA], sig[o + S_JA + 1] = y[b + AQ + 6], y[b + AQ + 7]
             Phi = (y[b + AQ + 3], y[b + AQ + 4], y[b + AQ + 5])
             put3(sig, o + S_EUL, Phi)

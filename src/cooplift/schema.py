@@ -486,6 +486,41 @@ _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 _COLUMNS = {"phi": 3, "eta1": 6, "eta2": 7}   # q-index of the third coordinate of (6.53)
 
 
+class DynamicLevel(_Model):
+    """``[manipulator.dynamic]``: the full dynamics (6.41) under rotor forces and joint
+    torques, and the inner loop that tracks the kinematic law's references
+    (control/manipulator_dynamic.py, models/arm_dynamics.py).
+
+    Actuators assumed: rotors push only, up to ``rotor_thrust_limit`` each; joint servos are
+    ideal torque sources up to ``torque_limit`` (the default is the HS-77BB of Ch. 7, 5.5 kg cm
+    at 6 V) over the travel ``joint_limits`` (default +/- 90 deg, the HS-77BB's as
+    hardware/protocol.py assumes). The controller's model has its link masses scaled by
+    ``1 + mass_error`` and its contact-force feed-forward by ``1 + payload_error``.
+    """
+
+    bandwidth: Pos = 3.0              # w_n of the position/velocity loops (rad/s)
+    attitude_bandwidth: Pos = 12.0    # w_a of the roll/pitch loop (rad/s)
+    yaw_bandwidth: Pos = 5.0          # w_y of the yaw loop (rad/s)
+    joint_bandwidth: Pos = 40.0       # w_j of the joint loops (rad/s)
+    max_tilt: Annotated[float, Field(gt=0, lt=np.pi / 2)] = 0.3   # on phi_d, theta_d (rad)
+    damping: Pos = 1.0                # zeta of both
+    rotor_thrust_limit: Pos = 60.0    # per rotor (N)
+    torque_limit: Pos = 5.5 * 9.80665 / 100.0   # per joint (N m), HS-77BB at 6 V
+    joint_limits: Annotated[list[Annotated[list[float], Field(min_length=2, max_length=2)]],
+                            Field(min_length=2, max_length=2)] = [[-np.pi / 2, np.pi / 2],
+                                                                  [-np.pi / 2, np.pi / 2]]
+    mass_error: Annotated[float, Field(gt=-1.0)] = 0.0
+    payload_error: Annotated[float, Field(gt=-1.0)] = 0.0
+
+    @field_validator("joint_limits")
+    @classmethod
+    def _ordered(cls, v):
+        for j, (lo, hi) in enumerate(v):
+            if not lo < hi:
+                raise ValueError(f"joint {j + 1}: [{lo}, {hi}] must have lower < upper (rad)")
+        return v
+
+
 class Manipulator(_Model):
     """The agents are aerial manipulators (Ch. 6), quadrotors with a two-link arm whose end
     effector touches the payload, driven at the kinematic level (6.52)-(6.54): the attitude and
@@ -508,8 +543,12 @@ class Manipulator(_Model):
     joint_offset: Vec3 = [0.0, 0.0, 0.0]            # P_c1: joint 1 in the body frame (m)
     gain: Pos = 0.1                                 # K_i of (6.52) (m/(N s))
     q0_order: Literal["thesis", "project"] = "thesis"
-    redundancy: Literal["phi", "eta1", "eta2"] = "phi"
+    redundancy: Literal["phi", "eta1", "eta2", "joints"] = "phi"
     singular_threshold: Pos = am_model.SINGULAR_THRESHOLD   # on sigma_min of (6.53) (m/rad)
+    # "kinematic": q_i' commanded (6.52)-(6.54), as the thesis; "dynamic": the Euler-Lagrange
+    # model (6.41) driven by rotor forces and joint torques ([manipulator.dynamic])
+    level: Literal["kinematic", "dynamic"] = "kinematic"
+    dynamic: DynamicLevel = DynamicLevel()
 
     @field_validator("joint_axes", mode="before",
                      json_schema_input_type=Union[str, list[list[float]]])
@@ -533,6 +572,13 @@ class Manipulator(_Model):
     @model_validator(mode="after")
     def _physical(self):
         self.params(9.81)   # the model's own checks: unit axes, no joint along its link, ...
+        if self.level == "dynamic" and self.redundancy == "phi":
+            raise ValueError("manipulator.redundancy: at the dynamic level the base's roll and "
+                             "pitch move its translation; the partial inverse (6.53) moves a "
+                             "joint: use 'eta1', 'eta2' or 'joints'")
+        if self.level == "kinematic" and self.redundancy == "joints":
+            raise ValueError("manipulator.redundancy: 'joints' (x_c, eta_1, eta_2) is for "
+                             "level = 'dynamic'; the kinematic level moves x_c, y_c and one more")
         return self
 
     def params(self, g: float) -> am_model.ManipulatorParams:
@@ -811,6 +857,8 @@ class Scenario(_Model):
         """Cross-field rules of the wind, sensing, limits and faults blocks."""
         if self.manipulator is not None:
             self._check_manipulator_robustness()
+            if self.manipulator.level == "dynamic":
+                self._check_dynamic_level()
         geometric = self.attitude.loop == "geometric"
         if geometric and self.limits is not None and self.limits.max_tilt is not None:
             raise ValueError("limits.max_tilt: needs attitude.loop = 'pd' or 'ideal' (the "
@@ -851,6 +899,35 @@ class Scenario(_Model):
                 raise ValueError(f"{where}: a second {f.kind} fault of the same agent or link")
             seen.add(key)
         return self
+
+    def _check_dynamic_level(self):
+        """Joint limits that hold q_i(0), and actuators that can hold the team at hover: the
+        joint torques of G(q) + J_a^T f (6.41) at q_i(0) with the base level and f the
+        payload's weight share, and the rotors' total against the weight."""
+        from .models import arm_dynamics  # noqa: PLC0415 (compiled; only for this check)
+
+        d, arm, g = self.manipulator.dynamic, self.manipulator, self.simulation.gravity
+        P = arm.params(g).to_array()
+        share = self.payload.mass * g / len(self.agents)
+        need = arm_dynamics.weight(P) + share
+        if 4 * d.rotor_thrust_limit < need:
+            raise ValueError(f"manipulator.dynamic.rotor_thrust_limit: 4 x {d.rotor_thrust_limit:g} N "
+                             f"is below the {need:.4g} N hover needs (arm and payload share)")
+        for i, a in enumerate(self.agents):
+            q = arm.q0(a)
+            for j, (lo, hi) in enumerate(d.joint_limits):
+                if not lo <= q[6 + j] <= hi:
+                    raise ValueError(f"agents.{i}.q0: eta_{j + 1} = {q[6 + j]:.4g} rad is "
+                                     f"outside manipulator.dynamic.joint_limits [{lo:.4g}, "
+                                     f"{hi:.4g}]")
+            level = q.copy()
+            level[3:5] = 0.0
+            tau = arm_dynamics.static_inputs(level, P, (0.0, 0.0, share))[4:6]
+            j = int(np.argmax(np.abs(tau)))
+            if abs(tau[j]) > d.torque_limit:
+                raise ValueError(f"manipulator.dynamic.torque_limit: {d.torque_limit:.4g} N m is "
+                                 f"below the {abs(tau[j]):.4g} N m joint {j + 1} of agent "
+                                 f"{i + 1} needs at hover")
 
     def _check_manipulator_robustness(self):
         """What the kinematic-level aerial manipulators (6.52) refuse: the law sets end-effector

@@ -74,6 +74,9 @@ AGENT_SIGNALS = (
     Signal("tension", "N", 1, "cable tension T_i = max(0, k_c (|d_i| - L_i) + c_c |d_i|')"),
     Signal("taut", "1", 1, "1 while cable i is taut (|d_i| > L_i, T_i > 0), else 0"),
     Signal("cable_length", "m", 1, "distance |d_i| from agent i to its attachment point"),
+    # aerial manipulators on their full dynamics (control/manipulator_dynamic.py); NaN otherwise
+    Signal("rotor_forces", "N", 4, "rotor forces f_1..f_4 applied, after the rotor limit (6.45)"),
+    Signal("joint_torques", "N m", 2, "joint torques applied, after the servo limit (6.41)"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -174,3 +177,4 @@ G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
 G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
 S_TEN, S_TAUT, S_CL = (AGENT_OFFSET[k] for k in ("tension", "taut", "cable_length"))
 G_FLOOR, G_XD = TEAM_OFFSET["floor_force"], TEAM_OFFSET["x_d"]
+S_ROT, S_TJ = AGENT_OFFSET["rotor_forces"], AGENT_OFFSET["joint_torques"]

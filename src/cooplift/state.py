@@ -35,12 +35,15 @@ ROTATION = (Block("R", 9, "1", "attitude R_i, body to inertial, row by row (2.25
             Block("Omega", 3, "rad/s", "body angular velocity Omega_i (2.27)"))
 ARM = (Block("q", 8, "m, rad", "aerial manipulator coordinates [x_c, y_c, z_c, phi, theta, "
                                  "psi, eta_1, eta_2] (6.1)"),)
+ARM_DYNAMIC = ARM + (Block("q_dot", 8, "m/s, rad/s", "generalized velocities q_i' of the "
+                                                   "Euler-Lagrange model (6.41)"),)
 #: Agent models: their plant states.
 AGENT_BLOCKS = {
     "ideal": TRANSLATION,                  # attitude follows the command at once
     "euler": TRANSLATION + EULER,          # Euler-angle attitude dynamics (2.14)
     "rotation": TRANSLATION + ROTATION,    # rigid-body attitude on SO(3) (2.25)-(2.27)
     "arm": ARM,                            # kinematic-level aerial manipulator (6.52)-(6.54)
+    "arm_dynamic": ARM_DYNAMIC,            # aerial manipulator on its full dynamics (6.41)
 }
 POINT = (Block("x_c", 3, "m", "payload position (2.7)"),
          Block("v_c", 3, "m/s", "payload velocity"))
@@ -51,6 +54,8 @@ PAYLOAD_BLOCKS = {"point": POINT, "rigid": RIGID}
 ESTIMATE = (Block("M_hat", 1, "kg", "payload-mass estimate M_hat_i (4.1), (4.16)"),)
 LEVANT = (Block("z0", 3, "N", "Levant differentiator: estimate of f_i (sensing.py)"),
           Block("z1", 3, "N/s", "Levant differentiator: estimate of f_i'"))
+REFERENCE = (Block("q_ref", 8, "m, rad", "dynamic-level reference q_i^r, the integral of the "
+                   "kinematic law's q_i'^d (6.54) (control/manipulator_dynamic.py)"),)
 
 #: Plant inputs per agent, by agent model.
 INPUT_BLOCKS = {
@@ -60,6 +65,8 @@ INPUT_BLOCKS = {
     "rotation": (Block("T", 1, "N", "collective thrust T_i"),
                  Block("M", 3, "N m", "body moment M_i (2.27)")),
     "arm": (Block("q_rate", 8, "m/s, rad/s", "generalized velocities q_i' (6.54)"),),
+    "arm_dynamic": (Block("rotor", 4, "N", "rotor forces f_1..f_4 (6.45)"),
+                    Block("joint_torque", 2, "N m", "joint torques (6.41)")),
 }
 
 
@@ -72,6 +79,7 @@ X, V = _at(TRANSLATION, "x"), _at(TRANSLATION, "v")
 ATT = sum(b.size for b in TRANSLATION)          # first attitude state of an agent
 XC, VC, QC, OMC = (_at(RIGID, k) for k in ("x_c", "v_c", "q_c", "Omega_c"))
 AQ = _at(ARM, "q")
+AQD = _at(ARM_DYNAMIC, "q_dot")
 MHAT = _at(ESTIMATE, "M_hat")                   # first controller state, when estimated
 T_IN, TAU_IN = _at(INPUT_BLOCKS["euler"], "T"), _at(INPUT_BLOCKS["euler"], "tau")
 
@@ -84,19 +92,25 @@ class Layout:
     """Where every state of a run is: blocks per agent (plant and controller) and the
     payload's, with their offsets in the flat state vector."""
 
-    def __init__(self, n: int, agent: str, payload: str, estimate: bool, levant: bool):
+    def __init__(self, n: int, agent: str, payload: str, estimate: bool, levant: bool,
+                 reference: bool = False):
         self._spec = {"n": n, "agent": agent, "payload": payload, "estimate": estimate,
                       "levant": levant}
+        if reference:
+            self._spec["reference"] = True
         self.n = n
         self.agent = AGENT_BLOCKS[agent]
         self.payload = PAYLOAD_BLOCKS[payload]
-        self.control = (ESTIMATE if estimate else ()) + (LEVANT if levant else ())
+        self.control = ((ESTIMATE if estimate else ()) + (LEVANT if levant else ())
+                        + (REFERENCE if reference else ()))
         self.inputs = INPUT_BLOCKS[agent]
         self.na, self.nc, self.nu = _size(self.agent), _size(self.control), _size(self.inputs)
         self.payload_at = n * self.na
         self.control_at = self.payload_at + _size(self.payload)
         self.size = self.control_at + n * self.nc
         self.levant_at = _size(ESTIMATE) * estimate if levant else -1
+        self.reference_at = (_size(ESTIMATE) * estimate + _size(LEVANT) * levant
+                             if reference else -1)
 
     def spec(self) -> dict:
         """The arguments that make this layout (saved with a trajectory)."""

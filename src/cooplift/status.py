@@ -12,6 +12,7 @@ from .jit import jit
 
 OK, NONFINITE, BOUND, FZ_NONPOSITIVE, GIMBAL_LOCK, STEP_LIMIT, ATTITUDE_UNDEFINED = range(7)
 SINGULAR_JACOBIAN = 7   # the partial Jacobian (6.53) of an aerial manipulator is near singular
+JOINT_LIMIT = 8         # a joint of a dynamic-level aerial manipulator left its range
 
 #: code -> (signal, what happened)
 MESSAGES = {
@@ -28,6 +29,8 @@ MESSAGES = {
                         "near singular: its smallest singular value fell below "
                         "manipulator.singular_threshold, so (6.54) would ask for unbounded "
                         "rates"),
+    JOINT_LIMIT: ("joint_angles", "a joint angle left manipulator.dynamic.joint_limits (the "
+                  "servo's travel)"),
 }
 
 

@@ -40,9 +40,11 @@ from .control.external import External
 from .control.force import Adaptive
 from .control.geometric import GeometricLoop, geometric_agent
 from .control.manipulator import Manipulators
+from .control.manipulator_dynamic import InnerLoop
 from .control.payload_attitude import AttitudeLaw
 from .jit import inline
 from .models import contact
+from .models.arm_dynamics import ArmDynamics
 from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
@@ -50,6 +52,14 @@ from .params import P_CB, P_CP, P_GAIN, P_LIFT, P_M, Core
 from .signals import G_SH, G_V1, G_V2, G_VD, NS_AGENT, S_SQ, S_Z
 from .state import MHAT, V, VC
 from .vec3 import get3
+
+
+class Dynamic(NamedTuple):
+    """Aerial manipulators on their full dynamics (6.41): the plant's actuator limits and the
+    inner loop that drives it (control/manipulator_dynamic.py)."""
+
+    plant: ArmDynamics
+    loop: InnerLoop
 
 
 class Params(NamedTuple):
@@ -69,6 +79,7 @@ class Params(NamedTuple):
     cable: Optional[Cables] = None               # plant: cables and floor (models/cable.py)
     carry: Optional[CableLaw] = None             # cable controller (control/cable.py)
     external: Optional[External] = None          # force command from outside (envs/)
+    dynamic: Optional[Dynamic] = None            # aerial manipulators on their dynamics (6.41)
 
     @property
     def n(self) -> int:
@@ -88,7 +99,7 @@ ATTITUDE_LOOPS = {
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
                 geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                external):
+                external, dynamic):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
@@ -101,13 +112,13 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
         if carry is not None:
             carrying.team(t, y, sig, core, rigid, carry)
         if arms is not None:
-            am.control(t, y, u, sig, status, log, core, adaptive, arms, hooks)
+            am.control(t, y, u, sig, status, log, core, adaptive, arms, hooks, dynamic)
     for i in range(core.n):
         if control and arms is None:
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
                           law, hooks, cable, carry, external)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
-                          arms, hooks, cable)
+                          arms, hooks, cable, dynamic)
     plant.payload_rates(y, dydt, sig, core, rigid)
     rates = core.n * core.nu
     for j in range(core.n * core.nc):

@@ -20,13 +20,15 @@ import numpy as np
 from .. import sensing as sense
 from .. import vec3 as v3
 from ..params import P_CRATIO, P_GAIN, P_LIFT
-from ..signals import (G_SH, G_VD, NS_AGENT, S_F, S_FD, S_FD1, S_FE, S_FM, S_JC, S_MH, S_MH1,
-                       S_SIG, S_SQ, S_V, S_VM, S_XI)
-from ..state import MHAT
+from ..models.arm_dynamics import ee_velocity as dynamic_ee_velocity
+from ..signals import (G_SH, G_VD, NS_AGENT, S_EULD, S_F, S_FD, S_FD1, S_FE, S_FM, S_JC, S_MH,
+                       S_MH1, S_SIG, S_SQ, S_V, S_VM, S_XI)
+from ..state import AQ, MHAT
 from ..status import BOUND, NONFINITE, SINGULAR_JACOBIAN, fail
 from ..jit import inline, jit
 from ..vec3 import get3, put3
 from .force import consensus, mass_estimate_rate
+from .manipulator_dynamic import inner_loop, joints_inverse
 
 class Manipulators(NamedTuple):
     """Aerial manipulators at the kinematic level (6.46)-(6.54)."""
@@ -58,7 +60,7 @@ def partial_inverse(c, x_dot):
 
 
 @inline
-def control(t, y, u, sig, status, log, core, adaptive, arms, hooks):
+def control(t, y, u, sig, status, log, core, adaptive, arms, hooks, dynamic):
     """Aerial manipulators at the kinematic level carrying the point-mass payload (6.46)-(6.54):
     q_i' into u_i.
 
@@ -68,6 +70,11 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks):
     or as printed); q_i' by the partial inverse (6.53)-(6.54), which moves only x_c, y_c and
     q[column]. A partial Jacobian whose smallest singular value is below ``threshold`` stops
     the run (SINGULAR_JACOBIAN), as does an end-effector speed above ``max_speed``.
+
+    With ``dynamic`` (the full dynamics, control/manipulator_dynamic.py) q_i' is not set but
+    tracked: the reference q_i^r integrates it and the inner loop writes the rotor forces and
+    joint torques into u_i; the estimate (6.46) keeps the law's x_i' (6.52), the logged x_i'
+    (``v``, ``xi``) is the end effector's velocity J_a q_i' (6.24).
     """
     n, A, g, tb = core.n, core.agent, core.g, core.n * NS_AGENT
     v_d = get3(sig, tb + G_VD)
@@ -87,31 +94,53 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks):
         sq, sq1 = get3(sig, o + S_SQ), get3(sig, o + S_SQ + 3)
         f_d = (sq[0], sq[1], sq[2] + s * lift)
         x_dot = ee_velocity(arms.gain[i], f_d, fm, v_d)
+        v_ee = x_dot
+        if dynamic is not None:
+            v_ee = dynamic_ee_velocity(arms.arm, i, y, i * core.na + AQ)
         dM = 0.0
         if adaptive is not None:
             dM = mass_estimate_rate(A[i, P_GAIN], adaptive.sign, x_dot[2] - v_d[2],
                                     A[i, P_CRATIO],
                                     consensus(adaptive, t, y, core.control_at + MHAT, core.nc, i))
             u[rates + c + MHAT] = dM
-        w, sigma = partial_inverse(get3(sig, o + S_JC), x_dot)
+        if dynamic is not None and arms.column < 0:   # "joints": x_c, eta_1, eta_2 move
+            w, sigma = joints_inverse(arms.arm, i, y, i * core.na + AQ, x_dot)
+        else:
+            w, sigma = partial_inverse(get3(sig, o + S_JC), x_dot)
         if not sigma >= arms.threshold:
             fail(status, SINGULAR_JACOBIAN, i, sigma)
-        for j in range(8):
-            u[k + j] = 0.0
-        u[k], u[k + 1], u[k + arms.column] = w[0], w[1], w[2]
+        if dynamic is not None:
+            col = arms.column
+            qd_d = (w[0], w[1], 0.0, 0.0, 0.0, 0.0, w[2] if col == 6 else 0.0,
+                    w[2] if col == 7 else 0.0)
+            if col < 0:
+                qd_d = (w[0], 0.0, 0.0, 0.0, 0.0, 0.0, w[1], w[2])
+            ref = c + dynamic.loop.reference_at
+            for j in range(8):
+                u[rates + ref + j] = qd_d[j]
+            tilt = inner_loop(dynamic.loop.model, i, y, i * core.na + AQ, core.control_at + ref,
+                              qd_d, v3.scale(dynamic.loop.contact_scale, fm), dynamic.loop.gains,
+                              u, k)
+            if log:
+                sig[o + S_EULD], sig[o + S_EULD + 1] = tilt[0], tilt[1]
+                sig[o + S_EULD + 2] = y[core.control_at + ref + 5]
+        else:
+            for j in range(8):
+                u[k + j] = 0.0
+            u[k], u[k + 1], u[k + arms.column] = w[0], w[1], w[2]
         speed = v3.norm(x_dot)
         if not speed <= core.max_speed:
             fail(status, BOUND if speed > core.max_speed else NONFINITE, i, speed)
         if log:
-            put3(sig, o + S_V, x_dot)
+            put3(sig, o + S_V, v_ee)
             put3(sig, o + S_FD, f_d)
             put3(sig, o + S_FD1, (sq1[0], sq1[1], sq1[2] + s1 * lift + s * dM * g))
             if adaptive is not None:
                 sig[o + S_MH] = M_hat
                 sig[o + S_MH1] = dM
             for j in range(3):
-                sig[o + S_XI + j] = x_dot[j] - v_d[j]
+                sig[o + S_XI + j] = v_ee[j] - v_d[j]
                 sig[o + S_FE + j] = f[j] - f_d[j]
             sig[o + S_SIG] = sigma
             put3(sig, o + S_FM, fm)
-            put3(sig, o + S_VM, x_dot)   # no velocity sensor: the estimator uses the command
+            put3(sig, o + S_VM, v_ee)   # kinematic level: no sensor, the estimator uses the command
