@@ -543,6 +543,7 @@ class Manipulator(_Model):
     joint_offset: Vec3 = [0.0, 0.0, 0.0]            # P_c1: joint 1 in the body frame (m)
     gain: Pos = 0.1                                 # K_i of (6.52) (m/(N s))
     q0_order: Literal["thesis", "project"] = "thesis"
+    # "joints": x_c, eta_1 and eta_2 move, the base carried along at v^d (the arm takes the rest)
     redundancy: Literal["phi", "eta1", "eta2", "joints"] = "phi"
     singular_threshold: Pos = am_model.SINGULAR_THRESHOLD   # on sigma_min of (6.53) (m/rad)
     # "kinematic": q_i' commanded (6.52)-(6.54), as the thesis; "dynamic": the Euler-Lagrange
@@ -576,9 +577,6 @@ class Manipulator(_Model):
             raise ValueError("manipulator.redundancy: at the dynamic level the base's roll and "
                              "pitch move its translation; the partial inverse (6.53) moves a "
                              "joint: use 'eta1', 'eta2' or 'joints'")
-        if self.level == "kinematic" and self.redundancy == "joints":
-            raise ValueError("manipulator.redundancy: 'joints' (x_c, eta_1, eta_2) is for "
-                             "level = 'dynamic'; the kinematic level moves x_c, y_c and one more")
         return self
 
     def params(self, g: float) -> am_model.ManipulatorParams:

@@ -103,18 +103,23 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks, dynamic):
                                     A[i, P_CRATIO],
                                     consensus(adaptive, t, y, core.control_at + MHAT, core.nc, i))
             u[rates + c + MHAT] = dM
-        if dynamic is not None and arms.column < 0:   # "joints": x_c, eta_1, eta_2 move
-            w, sigma = joints_inverse(arms.arm, i, y, i * core.na + AQ, x_dot)
+        if arms.column < 0:   # "joints": x_c, eta_1, eta_2 move (control/manipulator_dynamic.py)
+            w, sigma = joints_inverse(arms.arm, i, y, i * core.na + AQ, v3.sub(x_dot, v_d))
         else:
             w, sigma = partial_inverse(get3(sig, o + S_JC), x_dot)
         if not sigma >= arms.threshold:
             fail(status, SINGULAR_JACOBIAN, i, sigma)
+        qd_d = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        if arms.column < 0:   # the base moves with v^d, the arm takes the rest
+            qd_d = (v_d[0] + w[0], v_d[1], v_d[2], 0.0, 0.0, 0.0, w[1], w[2])
+            if dynamic is None:
+                for j in range(8):
+                    u[k + j] = qd_d[j]
         if dynamic is not None:
             col = arms.column
-            qd_d = (w[0], w[1], 0.0, 0.0, 0.0, 0.0, w[2] if col == 6 else 0.0,
-                    w[2] if col == 7 else 0.0)
-            if col < 0:
-                qd_d = (w[0], 0.0, 0.0, 0.0, 0.0, 0.0, w[1], w[2])
+            if col >= 0:
+                qd_d = (w[0], w[1], 0.0, 0.0, 0.0, 0.0, w[2] if col == 6 else 0.0,
+                        w[2] if col == 7 else 0.0)
             ref = c + dynamic.loop.reference_at
             for j in range(8):
                 u[rates + ref + j] = qd_d[j]
@@ -124,7 +129,7 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks, dynamic):
             if log:
                 sig[o + S_EULD], sig[o + S_EULD + 1] = tilt[0], tilt[1]
                 sig[o + S_EULD + 2] = y[core.control_at + ref + 5]
-        else:
+        elif arms.column >= 0:
             for j in range(8):
                 u[k + j] = 0.0
             u[k], u[k + 1], u[k + arms.column] = w[0], w[1], w[2]

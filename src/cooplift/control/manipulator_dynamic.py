@@ -46,6 +46,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import vec3 as v3
 from ..jit import jit
 from ..geometry import euler_to_R
 from ..models.manipulator import (COLUMN_ETA1, COLUMN_ETA2, kinematics, IDX_A_1, IDX_C, IDX_D, IDX_G, IDX_I_B, IDX_M_1, IDX_M_2, IDX_M_B, N_Q,
@@ -65,22 +66,30 @@ class InnerLoop(NamedTuple):
 @jit
 def joints_inverse(P, i, y, b, x_dot):
     """(x_c', eta_1', eta_2') = J_s^-1 x' for J_s = [e1, c_1, c_2], the columns of J_t (6.19)
-    for x_c and both joints (the partial inverse (6.53)-(6.54) with the joints moving the end
-    effector across and up, the base along x), and sigma_min(J_s)."""
+    for x_c and both joints, and sigma_min(J_s): the partial inverse (6.53)-(6.54) over x_c,
+    eta_1, eta_2, by Cramer's rule, sigma_min from the smallest eigenvalue of J_s^T J_s (closed
+    form for a symmetric 3x3). The caller passes x' - v^d and moves the base with v^d besides,
+    so the arm moves the end effector across and up relative to a base that carries it along.
+    No allocation: the kinematic-level kernels call it too."""
     c1 = kinematics(P, i, y, b, COLUMN_ETA1)[3]
     c2 = kinematics(P, i, y, b, COLUMN_ETA2)[3]
-    A = np.empty((3, 3))
-    for k in range(3):
-        A[k, 0] = 1.0 if k == 0 else 0.0
-        A[k, 1], A[k, 2] = c1[k], c2[k]
-    sigma = np.nan
-    finite = True
-    for k in range(3):
-        finite &= abs(c1[k]) < np.inf and abs(c2[k]) < np.inf
-    if finite:
-        sigma = np.sqrt(max(np.linalg.eigvalsh(A.T @ A)[0], 0.0))
-    w = solve(A, np.array((x_dot[0], x_dot[1], x_dot[2])))
-    return (w[0], w[1], w[2]), sigma
+    e1 = (1.0, 0.0, 0.0)
+    det = v3.dot(e1, v3.cross(c1, c2))
+    w = (v3.dot(x_dot, v3.cross(c1, c2)) / det, v3.dot(e1, v3.cross(x_dot, c2)) / det,
+         v3.dot(e1, v3.cross(c1, x_dot)) / det)
+    B00, B11, B22 = v3.dot(e1, e1), v3.dot(c1, c1), v3.dot(c2, c2)
+    B01, B02, B12 = v3.dot(e1, c1), v3.dot(e1, c2), v3.dot(c1, c2)
+    q = (B00 + B11 + B22) / 3.0
+    p1 = B01 * B01 + B02 * B02 + B12 * B12
+    p = np.sqrt(((B00 - q) ** 2 + (B11 - q) ** 2 + (B22 - q) ** 2 + 2.0 * p1) / 6.0)
+    if not p > 0.0:
+        return w, np.sqrt(max(q, 0.0))
+    a, d, f = (B00 - q) / p, (B11 - q) / p, (B22 - q) / p
+    bb, cc, ee = B01 / p, B02 / p, B12 / p
+    r = 0.5 * (a * (d * f - ee * ee) - bb * (bb * f - ee * cc) + cc * (bb * ee - d * cc))
+    phi = np.arccos(min(max(r, -1.0), 1.0)) / 3.0
+    lam = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    return w, np.sqrt(max(lam, 0.0))
 
 
 @jit
