@@ -1,4 +1,6 @@
-"""Cost of the aerial-manipulator model (6.1)-(6.45): per call, warm, and compile time, cold.
+"""Cost of the aerial-manipulator model (6.1)-(6.45): per call, warm, and compile time, cold;
+and the real-time factor of a closed-loop run at the kinematic level (thesis/6.4.2) beside one
+on the full dynamics (examples/6.4.2-dynamic).
 
     python benchmarks/bench_manipulator.py
 
@@ -110,6 +112,28 @@ def cold_and_cached():
     return runs
 
 
+RUNS = [("kinematic", "thesis/6.4.2"), ("dynamic", "examples/6.4.2-dynamic")]
+
+
+def real_time_factors(repeat=3):
+    """Simulated time over wall time of each run in RUNS, best of ``repeat`` (compiled first)."""
+    import time  # noqa: PLC0415
+
+    import cooplift as cl  # noqa: PLC0415
+
+    out = []
+    for level, name in RUNS:
+        sc = cl.load_scenario(name)
+        cl.simulate(sc)   # compile, or load from the cache
+        best = np.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            cl.simulate(sc)
+            best = min(best, time.perf_counter() - t0)
+        out.append((level, name, sc.simulation.t_final, best))
+    return out
+
+
 def main():
     rows = []
     for name, loop, args, from_python in CASES:
@@ -127,6 +151,10 @@ def main():
     print(f"\ncold start (empty cache): import {cold['import']:.1f} s, all five compiled {cold['total']:.1f} s")
     print(f"cached start: import {cached['import']:.1f} s, all five loaded {cached['total']:.1f} s")
     print("(cold compile of a row includes the functions it calls that earlier rows did not compile)")
+    print("\nclosed loop, two aerial manipulators, RK4 at 2 ms (best of 3, warm)")
+    print(f"{'level':<11}{'scenario':<26}{'simulated [s]':>14}{'wall [s]':>10}{'real-time factor':>18}")
+    for level, name, t_final, wall in real_time_factors():
+        print(f"{level:<11}{name:<26}{t_final:>14.1f}{wall:>10.3f}{t_final / wall:>18.1f}")
 
 
 if __name__ == "__main__":

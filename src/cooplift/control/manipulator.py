@@ -123,9 +123,10 @@ def control(t, y, u, sig, status, log, core, adaptive, arms, hooks, dynamic):
             ref = c + dynamic.loop.reference_at
             for j in range(8):
                 u[rates + ref + j] = qd_d[j]
+            a_ff = get3(sig, tb + G_VD + 3) if col < 0 else v3.ZERO   # v^d'
             tilt = inner_loop(dynamic.loop.model, i, y, i * core.na + AQ, core.control_at + ref,
-                              qd_d, v3.scale(dynamic.loop.contact_scale, fm), dynamic.loop.gains,
-                              u, k)
+                              qd_d, a_ff, v3.scale(dynamic.loop.contact_scale, fm),
+                              dynamic.loop.gains, u, k)
             if log:
                 sig[o + S_EULD], sig[o + S_EULD + 1] = tilt[0], tilt[1]
                 sig[o + S_EULD + 2] = y[core.control_at + ref + 5]

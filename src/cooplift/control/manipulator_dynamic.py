@@ -9,7 +9,9 @@ damping zeta (k_p = w_n^2, k_d = 2 zeta w_n), asks
 
     a_j = k_p (q^r_j - q_j) + k_d (q'^d_j - q'_j)          for x_c, y_c, z_c, eta_1, eta_2
 
-(no reference acceleration feed-forward; the joints with their own, faster, bandwidth w_j), and for the yaw psi the same with its own bandwidth
+(the joints with their own, faster, bandwidth w_j), plus for x_c, y_c, z_c the acceleration
+v^d' of the reference velocity when the base is carried at v^d (redundancy "joints"; the
+other reference accelerations are not fed forward), and for the yaw psi the same with its own bandwidth
 w_y (the rotors' yaw moment c (f_1 - f_2 + f_3 - f_4) (6.45) is weak: c = 0.008 m). The base's translation is underactuated: the force
 it needs, F = m (a_x, a_y, a_z + g) + f_hat (m = m_b + m_1 + m_2, f_hat the contact force's
 feed-forward), sets the desired roll and pitch (thrust along R e3 (2.9), ZYX angles (2.11)),
@@ -130,11 +132,12 @@ def solve(A, b):
 
 
 @jit
-def inner_loop(Pm, i, y, b, r, qd_d, f_hat, gains, u, k):
+def inner_loop(Pm, i, y, b, r, qd_d, a_ff, f_hat, gains, u, k):
     """Rotor forces and joint torques of agent i into ``u[k:k + 6]`` (module docstring).
 
     ``y[b:b + 16]`` is (q, q'), ``y[r:r + 8]`` the reference q^r, ``qd_d`` (8-tuple) q'^d,
-    ``f_hat`` the contact-force feed-forward (force on the payload). Returns (phi_d, theta_d).
+    ``a_ff`` the base's reference acceleration (3), ``f_hat`` the contact-force feed-forward
+    (force on the payload). Returns (phi_d, theta_d).
     """
     P = Pm[i]
     wn, wa, zeta, wy, tilt, wj = gains
@@ -146,6 +149,8 @@ def inner_loop(Pm, i, y, b, r, qd_d, f_hat, gains, u, k):
     for j in range(N_Q):
         if j < 6:
             a[j] = kp * (y[r + j] - q[j]) + kd * (qd_d[j] - qd[j])
+            if j < 3:
+                a[j] += a_ff[j]
         else:
             a[j] = kpj * (y[r + j] - q[j]) + kdj * (qd_d[j] - qd[j])
     m = P[IDX_M_B] + P[IDX_M_1] + P[IDX_M_2]
