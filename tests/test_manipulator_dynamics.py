@@ -114,6 +114,22 @@ def test_mismatched_model_still_converges_with_a_larger_transient(dynamic_642):
     assert err > err0
 
 
+def test_joints_redundancy_at_the_kinematic_level_realizes_the_law():
+    """Redundancy "joints" at the kinematic level: q_i' moves x_c, y_c (at v^d), eta_1 and
+    eta_2 only, and the end effector's velocity J_a(q) q' (6.24) is the law's x_i' (6.52)."""
+    r = cl.simulate(cl.load_scenario("examples/6.4.2-dynamic", {
+        "manipulator.level": "kinematic", "simulation.t_final": 1.0}))
+    assert r.ok
+    q, qd = r["q"], r["q_rate"]
+    assert np.abs(qd[:, :, 1]).max() == 0.0 and np.abs(qd[:, :, 2:6]).max() == 0.0
+    assert np.abs(qd[:, :, 6:]).max() > 0.1   # the joints do move
+    v = np.array([[am.ee_jacobian(q[k, i], P) @ qd[k, i] for i in range(2)]
+                  for k in range(0, len(r.t), 10)])
+    assert np.abs(v - r["v"][::10]).max() < 1e-12
+    law = 0.02 * (r["f_d"] - r["f"]) + r["v_d"][:, None, 0]
+    assert np.abs(law - r["v"]).max() < 1e-12
+
+
 def test_default_level_is_kinematic():
     sc = cl.load_scenario("thesis/6.4.2")
     assert sc.manipulator.level == "kinematic"
