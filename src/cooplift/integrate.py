@@ -266,8 +266,8 @@ def step(y, t, u, n, dt, p, tableau):
 
 @kernel
 def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
-            hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
-            cable, carry, dynamic):
+            hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law,
+            arms, cable, carry, dynamic):
     """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
     records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
     controllers running at every stage and agent i's force command set from outside by
@@ -463,8 +463,8 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
         if last:
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, external,
-                            dynamic)
+                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry,
+                            external, dynamic)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break

@@ -909,8 +909,9 @@ class Scenario(_Model):
         share = self.payload.mass * g / len(self.agents)
         need = arm_dynamics.weight(P) + share
         if 4 * d.rotor_thrust_limit < need:
-            raise ValueError(f"manipulator.dynamic.rotor_thrust_limit: 4 x {d.rotor_thrust_limit:g} N "
-                             f"is below the {need:.4g} N hover needs (arm and payload share)")
+            raise ValueError(f"manipulator.dynamic.rotor_thrust_limit: 4 x "
+                             f"{d.rotor_thrust_limit:g} N is below the {need:.4g} N hover needs "
+                             "(arm and payload share)")
         for i, a in enumerate(self.agents):
             q = arm.q0(a)
             for j, (lo, hi) in enumerate(d.joint_limits):

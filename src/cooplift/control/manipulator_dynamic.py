@@ -2,35 +2,36 @@
 rotor forces and joint torques.
 
 The kinematic law (6.52)-(6.54) (control/manipulator.py) gives the desired generalized
-velocities q_i'^d, nonzero only in x_c, y_c and the redundant coordinate q_k (a joint angle:
-the base's roll and pitch belong to its translation here). Their integral is the reference
-q_i^r (a controller state, q_i^r(0) = q_i(0)). The inner loop, with the bandwidth w_n and the
-damping zeta (k_p = w_n^2, k_d = 2 zeta w_n), asks
+velocities q_i'^d (nonzero in x_c, y_c and the redundant coordinates; with redundancy "joints"
+the base is carried at v^d and the joints take the rest). Their integral is the reference
+q_i^r (a controller state, q_i^r(0) = q_i(0)). The inner loop asks, with k_p = w_n^2,
+k_d = 2 zeta w_n for the base and k_pj = w_j^2, k_dj = 2 zeta w_j for the joints,
 
-    a_j = k_p (q^r_j - q_j) + k_d (q'^d_j - q'_j)          for x_c, y_c, z_c, eta_1, eta_2
+    a_j = k_p (q^r_j - q_j) + k_d (q'^d_j - q'_j) + v^d'_j    for x_c, y_c, z_c
+    a_j = k_pj (q^r_j - q_j) + k_dj (q'^d_j - q'_j)           for eta_1, eta_2
 
-(the joints with their own, faster, bandwidth w_j), plus for x_c, y_c, z_c the acceleration
-v^d' of the reference velocity when the base is carried at v^d (redundancy "joints"; the
-other reference accelerations are not fed forward), and for the yaw psi the same with its own bandwidth
-w_y (the rotors' yaw moment c (f_1 - f_2 + f_3 - f_4) (6.45) is weak: c = 0.008 m). The base's translation is underactuated: the force
-it needs, F = m (a_x, a_y, a_z + g) + f_hat (m = m_b + m_1 + m_2, f_hat the contact force's
-feed-forward), sets the desired roll and pitch (thrust along R e3 (2.9), ZYX angles (2.11)),
+(v^d' fed forward with redundancy "joints" only; no other reference acceleration is). The
+base's translation is underactuated: the force it needs, F = m (a_x, a_y, a_z + g) + f_hat
+(m = m_b + m_1 + m_2, f_hat the contact force's feed-forward), sets the desired roll and pitch
+(thrust along R e3 (2.9), ZYX angles (2.11)),
 
-    phi_d = asin((F_x sin psi - F_y cos psi) / |F|),   theta_d = atan2(F_x cos psi + F_y sin psi, F_z),
+    phi_d = asin((F_x sin psi - F_y cos psi) / |F|)
+    theta_d = atan2(F_x cos psi + F_y sin psi, F_z),
 
-each limited to +/- ``max_tilt`` (rotors that push only cannot follow a larger step),
-tracked by the attitude loop a_phi = k_a (phi_d - phi) - k_b phi', a_theta likewise
-(k_a = w_a^2, k_b = 2 zeta w_a). A joint 1 about the body x axis (a_1 = +/-e1, s = a_1x)
-holds the first link's absolute angle phi + s eta_1 at its reference rather than eta_1:
-a_eta1 += s (k_p (phi^r - phi) + k_d (phi'^d - phi') - a_phi), so the roll that moves the base
-sideways does not swing the end effector the other way (without it the end effector's first
-motion opposes the base's, and the force law (6.52) fights it). The yaw moment is a PD law of its own,
-tau_psi = I_bz (w_y^2 (psi^r - psi) - 2 zeta w_y psi'), not linearized: the rotors' yaw
-moment c (f_1 - f_2 + f_3 - f_4) (6.45), c = 0.008 m, cannot cancel the arm's coupling.
-The other inputs come from the model by partial feedback linearization: in the inputs
-w = (T, tau_x, tau_y, tau_1, tau_2) (thrust and body moments, Xi f_u = B w + B_psi tau_psi,
-B = R_f of (6.45)), with a the desired accelerations of z_c, phi, theta, eta_1, eta_2, the
-eight rows of (6.41) are solved for w and the accelerations left free (x_c'', y_c'', psi''):
+each limited to +/- ``max_tilt`` (rotors that push only cannot follow a larger step), tracked
+by a_phi = k_a (phi_d - phi) - k_b phi', a_theta likewise (k_a = w_a^2, k_b = 2 zeta w_a).
+A joint 1 about the body x axis (a_1 = +/-e1, s = a_1x) holds the first link's absolute angle
+phi + s eta_1 at its reference: a_eta1 += s (k_pj (phi^r - phi) + k_dj (phi'^d - phi') - a_phi),
+so the roll that moves the base sideways does not swing the end effector the other way first
+(the force law (6.52) would fight that motion).
+
+The yaw moment is a PD law of its own, tau_psi = I_bz (w_y^2 (psi^r - psi) + 2 zeta w_y
+(psi'^d - psi')), not linearized: the rotors' yaw moment c (f_1 - f_2 + f_3 - f_4) (6.45),
+c = 0.008 m, cannot cancel the arm's coupling. The other inputs come from the model by partial
+feedback linearization: in the inputs w = (T, tau_x, tau_y, tau_1, tau_2) (thrust and body
+moments, Xi f_u = B w + B_psi tau_psi, B = R_f of (6.45)), with a the desired accelerations of
+z_c, phi, theta, eta_1, eta_2, the eight rows of (6.41) are solved for w and the accelerations
+left free (x_c'', y_c'', psi''):
 
     [B, -M_{:,x}, -M_{:,y}, -M_{:,psi}] [w; x_c''; y_c''; psi'']
         = M_{:,act} a + C q' + G + J_a^T f_hat - B_psi tau_psi,
@@ -49,11 +50,12 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import vec3 as v3
-from ..jit import jit
 from ..geometry import euler_to_R
-from ..models.manipulator import (COLUMN_ETA1, COLUMN_ETA2, kinematics, IDX_A_1, IDX_C, IDX_D, IDX_G, IDX_I_B, IDX_M_1, IDX_M_2, IDX_M_B, N_Q,
-                                  body_rate_matrix, coriolis_matrix, ee_jacobian, gravity_vector,
-                                  inertia_matrix)
+from ..jit import jit
+from ..models.manipulator import (COLUMN_ETA1, COLUMN_ETA2, IDX_A_1, IDX_C, IDX_D, IDX_G,
+                                  IDX_I_B, IDX_M_1, IDX_M_2, IDX_M_B, N_Q, body_rate_matrix,
+                                  coriolis_matrix, ee_jacobian, gravity_vector, inertia_matrix,
+                                  kinematics)
 
 
 class InnerLoop(NamedTuple):
