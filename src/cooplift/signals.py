@@ -52,7 +52,8 @@ AGENT_SIGNALS = (
     # aerial manipulators (Ch. 6); NaN for quadrotors
     Signal("q", "m, rad", 8, "generalized coordinates q_i (6.1), order x_c, y_c, z_c, phi, "
            "theta, psi, eta_1, eta_2"),
-    Signal("q_rate", "m/s, rad/s", 8, "q_i' from the partial inverse (6.54)"),
+    Signal("q_rate", "m/s, rad/s", 8, "q_i': from the partial inverse (6.54) at the kinematic "
+           "level, the state q_i' on the full dynamics (6.41)"),
     Signal("joint_angles", "rad", 2, "arm joint angles eta_1, eta_2"),
     Signal("arm_points", "m", 9, "joint 1, joint 2 and end effector, inertial (rows of 3)"),
     Signal("sigma_min", "m/rad", 1, "smallest singular value of the partial Jacobian (6.53)"),
