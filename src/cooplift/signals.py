@@ -52,7 +52,8 @@ AGENT_SIGNALS = (
     # aerial manipulators (Ch. 6); NaN for quadrotors
     Signal("q", "m, rad", 8, "generalized coordinates q_i (6.1), order x_c, y_c, z_c, phi, "
            "theta, psi, eta_1, eta_2"),
-    Signal("q_rate", "m/s, rad/s", 8, "q_i' from the partial inverse (6.54)"),
+    Signal("q_rate", "m/s, rad/s", 8, "q_i': from the partial inverse (6.54) at the kinematic "
+           "level, the state q_i' on the full dynamics (6.41)"),
     Signal("joint_angles", "rad", 2, "arm joint angles eta_1, eta_2"),
     Signal("arm_points", "m", 9, "joint 1, joint 2 and end effector, inertial (rows of 3)"),
     Signal("sigma_min", "m/rad", 1, "smallest singular value of the partial Jacobian (6.53)"),
@@ -74,6 +75,9 @@ AGENT_SIGNALS = (
     Signal("tension", "N", 1, "cable tension T_i = max(0, k_c (|d_i| - L_i) + c_c |d_i|')"),
     Signal("taut", "1", 1, "1 while cable i is taut (|d_i| > L_i, T_i > 0), else 0"),
     Signal("cable_length", "m", 1, "distance |d_i| from agent i to its attachment point"),
+    # aerial manipulators on their full dynamics (control/manipulator_dynamic.py); NaN otherwise
+    Signal("rotor_forces", "N", 4, "rotor forces f_1..f_4 applied, after the rotor limit (6.45)"),
+    Signal("joint_torques", "N m", 2, "joint torques applied, after the servo limit (6.41)"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -174,3 +178,4 @@ G_Q, G_QVE, G_OMC, G_OMC1, G_XIC = (
 G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
 S_TEN, S_TAUT, S_CL = (AGENT_OFFSET[k] for k in ("tension", "taut", "cable_length"))
 G_FLOOR, G_XD = TEAM_OFFSET["floor_force"], TEAM_OFFSET["x_d"]
+S_ROT, S_TJ = AGENT_OFFSET["rotor_forces"], AGENT_OFFSET["joint_torques"]
