@@ -199,6 +199,11 @@ def _matrix3(v, what):
     return M
 
 
+def _gain_matrix(what):
+    """A field validator: a gain matrix by :func:`_matrix3`, as nested lists; None passes."""
+    return lambda v: None if v is None else _matrix3(v, what).tolist()
+
+
 class Payload(_Model):
     mass: Pos = 1.5
     radius: Pos = 0.15
@@ -423,15 +428,8 @@ class Control(_Model):
     _refs = field_validator("velocity", "setpoint_shape", mode="before",
                             json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
 
-    @field_validator("Gamma")
-    @classmethod
-    def _gamma(cls, v):
-        return _matrix3(v, "Gamma = Gamma^T > 0, (3.1)").tolist()
-
-    @field_validator("K")
-    @classmethod
-    def _gain(cls, v):
-        return None if v is None else _matrix3(v, "K_i = K_i^T > 0, (5.19)").tolist()
+    _gamma = field_validator("Gamma")(_gain_matrix("Gamma = Gamma^T > 0, (3.1)"))
+    _gain = field_validator("K")(_gain_matrix("K_i = K_i^T > 0, (5.19)"))
 
     @model_validator(mode="after")
     def _graph(self):
@@ -617,15 +615,8 @@ class Agent(_Model):
     _refs = field_validator("squeeze", mode="before",
                             json_schema_input_type=REFERENCE_INPUT)(lambda v: _terms(v))
 
-    @field_validator("Gamma")
-    @classmethod
-    def _gamma(cls, v):
-        return None if v is None else _matrix3(v, "Gamma_i = Gamma_i^T > 0, (3.1)").tolist()
-
-    @field_validator("K")
-    @classmethod
-    def _gain(cls, v):
-        return None if v is None else _matrix3(v, "K_i = K_i^T > 0, (5.19)").tolist()
+    _gamma = field_validator("Gamma")(_gain_matrix("Gamma_i = Gamma_i^T > 0, (3.1)"))
+    _gain = field_validator("K")(_gain_matrix("K_i = K_i^T > 0, (5.19)"))
 
     @field_validator("attachment")
     @classmethod
@@ -1141,11 +1132,9 @@ def warnings_of(sc: Scenario) -> list[str]:
 
 
 def _rotation(q) -> np.ndarray:
-    """R of a unit quaternion [q0, qv] (5.1), in numpy (geometry.py's is compiled)."""
-    w, x, y, z = np.asarray(q, dtype=float)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """R of a unit quaternion [q0, qv] (5.1), by scipy (geometry.py's is compiled)."""
+    from scipy.spatial.transform import Rotation  # noqa: PLC0415 (the schema loads fast)
+    return Rotation.from_quat(np.roll(np.asarray(q, dtype=float), -1)).as_matrix()
 
 
 def cable_start(sc: Scenario, i: int) -> np.ndarray:
