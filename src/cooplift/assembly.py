@@ -28,6 +28,7 @@ from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
 from .params import AGENT_PARAMS, P_CB, P_CP, Core
 from .schema import Scenario, cable_start
+from .sensing import NM, Sensed
 from .state import Layout
 from .system import ATTITUDE_LOOPS, Dynamic, Params
 
@@ -74,7 +75,8 @@ def params(sc: Scenario) -> Params:
                           threshold=arms.singular_threshold) if arms else None,
         hooks=_hooks(sc), cable=_cables(sc) if sc.cable else None,
         carry=_carry(sc) if sc.control.law == "cable" else None,
-        dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None, **components)
+        dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None,
+        sensed=Sensed(values=np.zeros(sc.n * NM)) if sc.sensors else None, **components)
 
 
 def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:
@@ -311,7 +313,8 @@ def starts_at_desired(sc: Scenario) -> bool:
 def _signal_row(p: Params, y0: np.ndarray) -> np.ndarray:
     from .integrate import evaluate  # noqa: PLC0415 (the compiled core, only when needed)
 
-    return evaluate(0.0, y0, p)[1]
+    # the team is placed from the truth, not by what its sensors would see
+    return evaluate(0.0, y0, p._replace(sensed=None))[1]
 
 
 def _agent_signal(S, i, name):

@@ -21,7 +21,7 @@ import numpy as np
 from .assembly import build
 from .integrate import TABLEAUX
 from .schema import Scenario
-from .simulate import _integrate, control_hold
+from .simulate import _integrate, control_hold, suite_of
 from .status import report as status_report
 from .trajectory import split_signals
 
@@ -112,7 +112,8 @@ def simulate_batch(scenarios: list[Scenario], metrics: list[Metric], every: int 
     def run(b):
         sc = scenarios[b]
         p, y0 = build(sc)
-        T, Y, S, status, _ = _integrate(p, y0, sc.simulation, control_hold(sc), None)
+        T, Y, S, status, _ = _integrate(p, y0, sc.simulation, control_hold(sc), None,
+                                        suite_of(sc, p, y0))
         out.status[b], out.final[b] = status, Y[-1]
         if every > 0:
             n = -(-(int(round(sc.simulation.t_final / sc.simulation.output_dt)) + 1) // every)

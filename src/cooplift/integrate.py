@@ -149,7 +149,7 @@ def _advance(y, y_new, K, B, dt, core, rotation, rigid):
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
            ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
-           cable, carry, external, dynamic):
+           cable, carry, external, dynamic, sensed):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -183,7 +183,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks, cable, carry, external, dynamic)
+                                law, arms, hooks, cable, carry, external, dynamic, sensed)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -336,10 +336,11 @@ def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
                     for c in range(m):
                         ys[c] += h * K[s, c]
         evaluation = e >= stages
+        # the learning environments' controllers read the state: no sensors (sensed None)
         closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
                     L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
                     evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-                    arms, hooks, cable, carry, off if e == stages else held, dynamic)
+                    arms, hooks, cable, carry, off if e == stages else held, dynamic, None)
         e += 1
         if e <= stages and st == B.size - 1:   # the step's last stage: advance
             finite = _advance(y, y_new, K, B, dt, core, rotation, rigid)
@@ -447,7 +448,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks, cable, carry, external, dynamic):
+            arms, hooks, cable, carry, external, dynamic, sensed):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -462,7 +463,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
                             pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                            external, dynamic)
+                            external, dynamic, sensed)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -486,7 +487,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
                             rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
-                            carry, external, dynamic)
+                            carry, external, dynamic, sensed)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]

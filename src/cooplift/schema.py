@@ -713,6 +713,46 @@ class Sensing(_Model):
     differentiator: Optional[Differentiator] = None
 
 
+class ImuSensor(_Model):
+    """The IMU's gyroscope, the source of the loops' body rates (sensors.Imu; densities as in
+    IEEE Std 952). No law of the loop reads a specific force, so the accelerometer is not
+    configured here (docs/vehicles.md)."""
+
+    rate: Pos = 500.0               # sample rate (Hz)
+    gyro_noise: NonNeg = 0.0        # white-noise density N (rad/s/sqrt(Hz))
+    gyro_random_walk: NonNeg = 0.0  # bias random-walk density K (rad/s^2/sqrt(Hz))
+    gyro_bias: Vec3 = [0.0, 0.0, 0.0]   # initial bias (rad/s)
+
+
+class MocapSensor(_Model):
+    """Motion capture of each agent's position and attitude (sensors.Mocap); its velocity is
+    the difference of successive positions, low-pass filtered (docs/vehicles.md)."""
+
+    rate: Pos = 100.0               # sample rate (Hz)
+    position_std: NonNeg = 0.0      # per axis (m)
+    attitude_std: NonNeg = 0.0      # per body axis (rad)
+    latency: NonNeg = 0.0           # from the sample to its release (s)
+    velocity_cutoff: Optional[Pos] = None   # of the velocity's low pass (Hz); none: no filter
+
+
+class ForceSensor(_Model):
+    """A force sensor at each contact (sensors.ForceSensor): noise, then a first-order low pass."""
+
+    rate: Pos = 500.0               # sample rate (Hz)
+    std: NonNeg = 0.0               # per axis (N)
+    cutoff: Optional[Pos] = None    # of the low pass (Hz); none: no filter
+
+
+class Sensors(_Model):
+    """The sensors the controllers see instead of the state (sensor_loop.py). A sensor left
+    out measures its quantities exactly at the controller's samples."""
+
+    seed: Annotated[int, Field(ge=0)] = 0   # of every sensor's noise, per agent and sensor
+    imu: Optional[ImuSensor] = None
+    mocap: Optional[MocapSensor] = None
+    force: Optional[ForceSensor] = None
+
+
 class Limits(_Model):
     max_thrust: Optional[Pos] = None                    # per quadcopter (N)
     max_tilt: Optional[Annotated[float, Field(gt=0, lt=np.pi / 2)]] = None   # from e3 (rad)
@@ -782,6 +822,7 @@ class Scenario(_Model):
     # beyond the thesis (disturbances.py, sensing.py)
     wind: Optional[Wind] = None
     sensing: Optional[Sensing] = None
+    sensors: Optional[Sensors] = None   # the controllers see sensor outputs (sensor_loop.py)
     limits: Optional[Limits] = None
     faults: list[Fault] = []
     cable: Optional[Cable] = None   # cables in place of the contact law (models/cable.py)
@@ -954,6 +995,43 @@ class Scenario(_Model):
                              sim.output_dt / period)):
             if not (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
                 raise ValueError(f"control.rate: {what} ({ratio:.6g})")
+        return self
+
+    @model_validator(mode="after")
+    def _sensors(self):
+        """Sensors feed a sampled controller: each is sampled at the controller's samples, so
+        its rate divides control.rate, which is at most the plant's step rate."""
+        if self.sensors is None:
+            return self
+        if self.control.rate is None:
+            raise ValueError("sensors: the controllers read the sensors at their samples; set "
+                             "control.rate (Hz)")
+        why = {"sensing": "[sensing]'s noise is the other measurement model; give one of them",
+               "cable": "the cable controller reads the payload's state, which no sensor here "
+                        "measures",
+               "manipulator": "aerial manipulators' laws read no velocity or attitude"}
+        for what, off in (("sensing", self.sensing is not None),
+                          ("cable", self.control.law == "cable"),
+                          ("manipulator", self.manipulator is not None)):
+            if off:
+                raise ValueError(f"sensors: not with {what}: {why[what]}")
+        if self.sensors.imu is not None and self.attitude.loop == "ideal":
+            raise ValueError("sensors.imu: attitude.loop = 'ideal' has no attitude loop to read "
+                             "the gyroscope")
+        step, control = 1.0 / self.simulation.dt, self.control.rate
+        for name in ("imu", "mocap", "force"):
+            sensor = getattr(self.sensors, name)
+            if sensor is None:
+                continue
+            where, rate = f"sensors.{name}.rate", sensor.rate
+            if rate > step * (1.0 + 1e-9):
+                raise ValueError(f"{where}: {rate:g} Hz is above the plant's step rate {step:g} Hz "
+                                 "(1 / simulation.dt)")
+            ratio = control / rate
+            if not (ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio):
+                raise ValueError(f"{where}: {rate:g} Hz must be control.rate = {control:g} Hz "
+                                 "divided by a whole number (the sensors are sampled at the "
+                                 "controller's samples)")
         return self
 
     @model_validator(mode="after")

@@ -6,6 +6,11 @@ one draw per sensor sample, held between samples (zero-order hold of the noise, 
 run in :func:`noise_samples`, so RK4 stages see a well-defined function of time). The sampling
 delay of a real sensor is not modelled (docs/robustness.md).
 
+With ``[sensors]`` the controllers read, instead of the state, the record :class:`Sensed`:
+each agent's position, velocity, attitude, rates and contact force as the sensor models of
+sensors.py give them, written from Python once per control period (sensor_loop.py);
+:func:`reading` is the one seam, the truth itself when the record is absent.
+
 Levant's first-order differentiator (A. Levant, Int. J. Control 76(9-10), 2003, n = 1):
 
     z0' = -lambda_1 L^(1/2) |z0 - f|^(1/2) sign(z0 - f) + z1,   z1' = -lambda_0 L sign(z0 - f)
@@ -17,13 +22,46 @@ lambda_0 = 1.1). Its states are controller states, six per agent [z0 (3), z1 (3)
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from .jit import jit
+from .jit import inline, jit
 
 from . import disturbances as dist
+from .vec3 import get3
 
 LAMBDA_0, LAMBDA_1 = 1.1, 1.5
 FRATE_EXACT, FRATE_LEVANT = 0, 1
+
+#: Columns of one agent's row of :class:`Sensed`: position (m), velocity (m/s), ZYX Euler
+#: angles (rad) and their rates (rad/s) for the PD loop, R (rows, body to inertial) and the
+#: body rates Omega (rad/s) for the geometric loop, contact force (N).
+M_X, M_V, M_EUL, M_EUL1, M_R, M_OM, M_F = 0, 3, 6, 9, 12, 21, 24
+NM = 27
+
+
+class Sensed(NamedTuple):
+    """What the controllers measure, agent i's row at ``values[i * NM:(i + 1) * NM]``
+    (columns ``M_*``), held over the control period (sensor_loop.py writes it in place)."""
+
+    values: np.ndarray   # (N * NM,)
+
+
+@inline
+def reading(sensed, i, col, truth):
+    """Agent i's measured 3-vector at column ``col`` of ``sensed``; ``truth`` without it."""
+    if sensed is not None:
+        return get3(sensed.values, i * NM + col)
+    return truth
+
+
+@inline
+def reading_R(sensed, i, truth):
+    """Agent i's measured attitude R (tuple of rows); ``truth`` without ``sensed``."""
+    if sensed is not None:
+        k = i * NM + M_R
+        return get3(sensed.values, k), get3(sensed.values, k + 3), get3(sensed.values, k + 6)
+    return truth
 
 
 def noise_samples(velocity_std, force_std, n_agents, t_final, dt, rng):

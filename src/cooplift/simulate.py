@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from . import __version__, integrate
+from .sensor_loop import Suite, run as run_sensed
 from .assembly import build, state_layout
 from .schema import Scenario, ScenarioWarning, warnings_of
 from .status import report as status_report, signal_failure
@@ -49,7 +50,8 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
     compile_s = time.perf_counter() - t0
 
     t_start = time.perf_counter()
-    T, Y, S, status, steps = _integrate(p, y0, sim, control_hold(sc), progress)
+    T, Y, S, status, steps = _integrate(p, y0, sim, control_hold(sc), progress,
+                                        suite_of(sc, p, y0))
     wall = time.perf_counter() - t_start
     report = status_report(status)
     if report["ok"] and (failed := signal_failure(T, S, p.n)) is not None:
@@ -135,10 +137,18 @@ def chunk_edges(n_out: int) -> np.ndarray:
     return np.unique(np.linspace(0, n_out - 1, min(N_CHUNKS, n_out - 1) + 1).astype(int))
 
 
-def _integrate(p, y0, sim, hold, progress):
-    """Integrate in chunks of output rows so progress can be shown and Ctrl-C is prompt."""
+def suite_of(sc: Scenario, p, y0):
+    """The sensors of a run (sensor_loop.Suite), None without ``[sensors]``."""
+    return Suite(sc, p, y0) if sc.sensors is not None else None
+
+
+def _integrate(p, y0, sim, hold, progress, suite=None):
+    """Integrate in chunks of output rows so progress can be shown and Ctrl-C is prompt; with
+    sensors (``suite``) one control period at a time (sensor_loop.run)."""
     n_out, stride = output_grid(sim)
     edges = chunk_edges(n_out)
+    if suite is not None:
+        return run_sensed(p, y0, sim, hold, progress, suite, edges)
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
     S = np.full((n_out, integrate.signal_width(p)), np.nan)

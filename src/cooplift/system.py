@@ -48,6 +48,7 @@ from .models.arm_dynamics import ArmDynamics
 from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
+from .sensing import Sensed
 from .params import P_CB, P_CP, P_GAIN, P_LIFT, P_M, Core
 from .signals import G_SH, G_V1, G_V2, G_VD, NS_AGENT, S_SQ, S_Z
 from .state import MHAT, V, VC
@@ -80,6 +81,7 @@ class Params(NamedTuple):
     carry: Optional[CableLaw] = None             # cable controller (control/cable.py)
     external: Optional[External] = None          # force command from outside (envs/)
     dynamic: Optional[Dynamic] = None            # aerial manipulators on their dynamics (6.41)
+    sensed: Optional[Sensed] = None              # what the controllers measure ([sensors])
 
     @property
     def n(self) -> int:
@@ -99,7 +101,7 @@ ATTITUDE_LOOPS = {
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
                 geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                external, dynamic):
+                external, dynamic, sensed):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
@@ -108,7 +110,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
     """
     plant.outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks, cable)
     if control:
-        laws.team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks)
+        laws.team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks, sensed)
         if carry is not None:
             carrying.team(t, y, sig, core, rigid, carry)
         if arms is not None:
@@ -116,7 +118,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
     for i in range(core.n):
         if control and arms is None:
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
-                          law, hooks, cable, carry, external)
+                          law, hooks, cable, carry, external, sensed)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
                           arms, hooks, cable, dynamic)
     plant.payload_rates(y, dydt, sig, core, rigid)
@@ -131,13 +133,13 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
 
 @inline
 def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid, law,
-                  hooks, cable, carry, external):
+                  hooks, cable, carry, external, sensed):
     """Agent i's controller: its force law (or a command from outside), then its attitude
     loop, into u_i."""
     if carry is not None:   # the cable controller runs with the ideal attitude (schema)
         F, f_d, f_d1 = carrying.agent_force(i, y, sig, core, rigid, carry, cable)
         F_lim, _, sat = laws.limited(F, F, hooks)
-        ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
+        ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat, sensed)
         return
     F, f_d, f_d1 = laws.commanded_force(i, y, sig, core, adaptive, law, hooks)
     if external is not None:   # the learning environments (control/external.py)
@@ -145,14 +147,14 @@ def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, r
     if geometric is not None:   # limits its thrust itself
         lift, lift1 = laws.lift(i, y, sig, core, adaptive)
         geometric_agent(t, i, y, u, sig, status, log, core, geometric, adaptive, law, hooks, F,
-                        f_d, f_d1, lift, lift1)
+                        f_d, f_d1, lift, lift1, sensed)
         return
     F_lim, _, sat = laws.limited(F, F, hooks)
     if pd is not None:
         pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat,
-                 external)
+                 external, sensed)
     else:
-        ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat)
+        ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat, sensed)
 
 
 @inline

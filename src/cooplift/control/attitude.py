@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numpy as np
+
 
 from .. import sensing as sense
 from .. import vec3 as v3
@@ -13,7 +15,7 @@ from ..geometry import euler_rot
 from ..jit import inline, jit
 from ..params import P_CPSI, P_GAMMA, P_J, P_K, P_KD, P_KP, P_PSI, P_RHO, P_SPSI
 from ..plant import acceleration, rotor_force
-from ..signals import G_VD, NS_AGENT, S_EUL, S_F, S_R
+from ..signals import G_VD, NS_AGENT, S_EUL, S_R
 from ..state import ATT
 from ..status import FZ_NONPOSITIVE, fail
 from ..vec3 import ZERO, at3, get3, mat3, put3
@@ -21,7 +23,8 @@ from ..models.quadrotor import contact_torque_body
 from .allocation import attitude_rates, force_to_attitude
 from .external import rate as ext_rate
 from .force import commanded_force
-from .laws import attitude_command_rate, limited, log_command
+from .laws import (attitude_command_rate, feedforward_acceleration, limited, log_command,
+                   measured_force)
 
 
 #: ``form`` values of :func:`pd_torque`.
@@ -72,22 +75,31 @@ def pd_torque(form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L):
 
 @inline
 def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, f_d1, sat,
-             external):
+             external, sensed):
     """Agent i under the PD loop: thrust and desired angles of the command F (3.4)-(3.8),
     their exact rates from F' = -Gamma (x'' - v^d') + f^d' with x'' of the agent's model
     (independent reimplementations found that a filtered or zero one destabilizes the stiff
     contact modes; this code has no such option, docs/thesis-notes.md), and the
     torques (2.16), less the contact torque (5.14) when it is cancelled; into u_i = [T, tau].
     ``F_raw`` is the command before the actuator limits, ``F`` after; with ``external`` its
-    rate is the external one (control/external.py)."""
-    A, b, o, k, tb = core.agent, i * core.na, i * NS_AGENT, i * core.nu, core.n * NS_AGENT
+    rate is the external one (control/external.py). With sensors (``sensed``) the loop sees
+    the measured angles, rates and contact force, and its feed-forward acceleration is the
+    model's with them (laws.feedforward_acceleration)."""
+    A, b, k, tb = core.agent, i * core.na, i * core.nu, core.n * NS_AGENT
     cpsi, spsi = A[i, P_CPSI], A[i, P_SPSI]
     T, phi_d, theta_d, ok = force_to_attitude(F, cpsi, spsi)
     Phi_des = (phi_d, theta_d, A[i, P_PSI])
     if not ok:
         fail(status, FZ_NONPOSITIVE, i, F[2])
-    Phi, Phi_dot = get3(y, b + ATT), get3(y, b + ATT + 3)
-    a = acceleration(t, i, rotor_force(t, i, T, sig, pd, hooks), sig, core, hooks)
+    Phi, Phi_dot = get3(y, b + ATT), get3(y, b + ATT + 3)   # the truth, for the logs
+    Phi_m = sense.reading(sensed, i, sense.M_EUL, Phi)
+    Phi_dot_m = sense.reading(sensed, i, sense.M_EUL1, Phi_dot)
+    if sensed is not None:   # along the measured thrust axis, formed as plant.rotor_force
+        b3 = v3.col(euler_rot(Phi_m), 2)
+        F_rotor = (T * b3[0], T * b3[1], T * np.cos(Phi_m[0]) * np.cos(Phi_m[1]))
+        a = feedforward_acceleration(t, i, F_rotor, sig, core, hooks, sensed)
+    else:
+        a = acceleration(t, i, rotor_force(t, i, T, sig, pd, hooks), sig, core, hooks)
     v_d1 = get3(sig, tb + G_VD + 3)
     Gamma = mat3(A, i, P_GAMMA)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, core.g)
@@ -99,22 +111,22 @@ def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, 
         F1 = limited(F_raw, F1, hooks)[1]   # the rate of the limited command
     phi_d1, theta_d1 = attitude_rates(F, F1, cpsi, spsi)
     Phi_des_dot = (phi_d1, theta_d1, 0.0)
-    tau = pd_torque(pd.form, Phi, Phi_dot, Phi_des, Phi_des_dot, at3(A, i, P_J), at3(A, i, P_K),
-                    at3(A, i, P_KP), at3(A, i, P_KD), pd.length)
+    tau = pd_torque(pd.form, Phi_m, Phi_dot_m, Phi_des, Phi_des_dot, at3(A, i, P_J),
+                    at3(A, i, P_K), at3(A, i, P_KP), at3(A, i, P_KD), pd.length)
     if pd.cancel:   # M_i = M_bar_i - tau_{i,f}, f_i measured
-        f = get3(sig, o + S_F)
+        f = measured_force(i, sig, sensed)
         if hooks is not None:
             f = sense.measured(t, hooks, core.n, i, 3, f)
-        tau = v3.sub(tau, contact_torque_body(euler_rot(Phi), at3(A, i, P_RHO), f))
+        tau = v3.sub(tau, contact_torque_body(euler_rot(Phi_m), at3(A, i, P_RHO), f))
     u[k] = T
     put3(u, k + 1, tau)
     if log:
         log_command(t, i, y, sig, core, law, hooks, F, F1, f_d, f_d1, Phi, Phi_des,
-                    Phi_des_dot, tau, euler_rot(Phi), euler_rot(Phi_des), sat)
+                    Phi_des_dot, tau, euler_rot(Phi), euler_rot(Phi_des), sat, sensed)
 
 
 @inline
-def ideal_agent(t, i, y, u, sig, log, core, law, hooks, F, f_d, f_d1, sat):
+def ideal_agent(t, i, y, u, sig, log, core, law, hooks, F, f_d, f_d1, sat, sensed):
     """Agent i with its attitude following the command at once: u_i = F_i. The attitude it
     then has, for the logs, is the desired one of (3.6)-(3.8)."""
     A, o = core.agent, i * NS_AGENT
@@ -127,4 +139,4 @@ def ideal_agent(t, i, y, u, sig, log, core, law, hooks, F, f_d, f_d1, sat):
         for r in range(3):
             put3(sig, o + S_R + 3 * r, R[r])
         log_command(t, i, y, sig, core, law, hooks, F, ZERO, f_d, f_d1, Phi, Phi, ZERO,
-                    ZERO, R, R, sat)
+                    ZERO, R, R, sat, sensed)

@@ -38,12 +38,11 @@ from cooplift import disturbances as dist
 from cooplift import sensing as sense
 from cooplift import vec3 as v3
 from cooplift.control.force import commanded_force, consensus, mass_estimate_rate
-from cooplift.control.laws import log_command
+from cooplift.control.laws import feedforward_acceleration, log_command
 from cooplift.geometry import R_to_euler
 from cooplift.jit import inline, jit
 from cooplift.models import contact
 from cooplift.params import P_CB, P_CP, P_CRATIO, P_GAIN, P_GAMMA, P_J, P_M
-from cooplift.plant import acceleration
 from cooplift.signals import (G_SH, G_VD, NS_AGENT, S_FRE, S_MH1, S_OMD, S_RD1, S_RD2, S_SQ,
                               S_Z)
 from cooplift.state import ATT, V, VC
@@ -285,19 +284,21 @@ def force_derivatives(Gamma, m, g, x_dot, x_ddot, x_dddot, v_d, v_d_dot, v_d_ddo
 
 @inline
 def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hooks, F, f_d,
-                    f_d1, lift, lift1):
+                    f_d1, lift, lift1, sensed):
     """Agent i under the geometric SE(3) loop: thrust, exact F' and F'' from the model (the
     jerk contains the contact-force rate f' = Hess P(z) (x_i' - x_c')), desired attitude,
     moment (2.28); into u_i = [T, M].
 
     Beyond the thesis: the rotors deliver at most ``max_thrust`` (the thrust is clipped, with
     a zero rate while clipped) and the fraction ``eta`` of it after a thrust-loss fault; the
-    desired attitude still follows the command F.
+    desired attitude still follows the command F. With sensors (``sensed``) the loop sees
+    the measured R, Omega and contact force (in its feed-forward acceleration).
     """
     A, b, o, k, tb = core.agent, i * core.na, i * NS_AGENT, i * core.nu, core.n * NS_AGENT
     g, m = core.g, A[i, P_M]
-    R = (get3(y, b + ATT), get3(y, b + ATT + 3), get3(y, b + ATT + 6))
-    Omega = get3(y, b + ATT + 9)
+    R_true = (get3(y, b + ATT), get3(y, b + ATT + 3), get3(y, b + ATT + 6))   # for the logs
+    R = sense.reading_R(sensed, i, R_true)
+    Omega = sense.reading(sensed, i, sense.M_OM, get3(y, b + ATT + 9))
     v_d1, v_d2 = get3(sig, tb + G_VD + 3), get3(sig, tb + G_VD + 6)
     Gamma = mat3(A, i, P_GAMMA)
     T = thrust(F, R, loop.thrust_mode, loop.thrust_clip)
@@ -308,7 +309,7 @@ def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hoo
     T_cmd = T_max if capped else T
     T = eta * T_cmd
     b3 = v3.col(R, 2)
-    a = acceleration(t, i, v3.scale(T, b3), sig, core, hooks)
+    a = feedforward_acceleration(t, i, v3.scale(T, b3), sig, core, hooks, sensed)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)
     T1 = 0.0 if capped else eta * thrust_rate(F, F1, R, Omega, loop.thrust_mode, loop.thrust_clip)
     # Contact-force rate f' = Hess P(z) z' with z' = x_i' - x_c' (3.14), and the agent's jerk
@@ -347,6 +348,6 @@ def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hoo
             put3(sig, o + S_RD1 + 3 * r, Rd1[r])
             put3(sig, o + S_RD2 + 3 * r, Rd2[r])
         put3(sig, o + S_OMD, Om_d)
-        log_command(t, i, y, sig, core, law, hooks, F, F1, f_d, f_d1, R_to_euler(R),
-                    R_to_euler(Rd), (np.nan, np.nan, np.nan), M, R, Rd,
-                    dist.SAT_THRUST if capped else 0)
+        log_command(t, i, y, sig, core, law, hooks, F, F1, f_d, f_d1, R_to_euler(R_true),
+                    R_to_euler(Rd), (np.nan, np.nan, np.nan), M, R_true, Rd,
+                    dist.SAT_THRUST if capped else 0, sensed)

@@ -21,7 +21,9 @@ from .. import vec3 as v3
 from ..geometry import psi_thesis, quat_rot
 from ..jit import inline
 from ..models import contact
+from ..models.quadrotor import translational_acceleration
 from ..models.rigid_payload import angular_accelerations
+from ..plant import acceleration
 from ..params import P_CB, P_CP, P_CRATIO, P_GAIN, P_GAMMA, P_KF, P_LIFT, P_M, P_R
 from ..signals import (G_AC, G_OMC1, G_QVE, G_SH, G_T, G_VD, G_XIC, NS_AGENT, S_EULD,
                        S_EULD1, S_EULE, S_F, S_F1, S_FC, S_FC1, S_FD, S_FD1, S_FD2, S_FE, S_FM,
@@ -36,10 +38,11 @@ from .payload_attitude import (FD_RATE_EXACT, agent_setpoint, attitude_force,
 
 
 @inline
-def team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks):
+def team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks, sensed):
     """Team part of the controllers at (t, y): references v^d, s(t) and the squeeze
-    setpoints into ``sig``, each agent's measured velocity, the estimators' rates into the
-    controller part of ``u``, and the Ch. 5 setpoints (:func:`attitude_setpoints`)."""
+    setpoints into ``sig``, each agent's measured velocity (from ``sensed`` with sensors),
+    the estimators' rates into the controller part of ``u``, and the Ch. 5 setpoints
+    (:func:`attitude_setpoints`)."""
     n, A, tb = core.n, core.agent, core.n * NS_AGENT
     if sig[tb + G_T] != t:   # RK4's two midpoint stages share a time: evaluate once
         references.evaluate_into(core.refs, t, sig)
@@ -50,13 +53,14 @@ def team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks):
     rates = n * core.nu
     for i in range(n):
         b, o, c = i * core.na, i * NS_AGENT, i * core.nc
-        vm = get3(y, b + V)
+        vm = sense.reading(sensed, i, sense.M_V, get3(y, b + V))
         if hooks is not None:
             vm = sense.measured(t, hooks, n, i, 0, vm)   # what the controllers see
             if core.levant_at >= 0:
                 k = c + core.levant_at
                 put3(sig, o + S_FRE, sense.levant_rates(
-                    y, core.control_at + k, sense.measured(t, hooks, n, i, 3, get3(sig, o + S_F)),
+                    y, core.control_at + k,
+                    sense.measured(t, hooks, n, i, 3, measured_force(i, sig, sensed)),
                     hooks[dist.D_LEVANT], u, rates + k))
         put3(sig, o + S_VM, vm)
         if adaptive is not None:   # (4.1)/(4.16)
@@ -67,7 +71,25 @@ def team(t, y, u, sig, log, core, adaptive, rigid, law, arms, hooks):
             if log:
                 sig[o + S_MH] = y[core.control_at + c + MHAT]
     if law is not None:
-        attitude_setpoints(t, y, sig, log, core, rigid, law, hooks)
+        attitude_setpoints(t, y, sig, log, core, rigid, law, hooks, sensed)
+
+
+@inline
+def measured_force(i, sig, sensed):
+    """Agent i's contact force f_i as the controllers see it: the force sensor's output with
+    sensors, else the plant's (before [sensing]'s noise)."""
+    return sense.reading(sensed, i, sense.M_F, get3(sig, i * NS_AGENT + S_F))
+
+
+@inline
+def feedforward_acceleration(t, i, F, sig, core, hooks, sensed):
+    """The acceleration x_i'' under the rotor force F that the loops' exact feed-forward uses:
+    the plant's (2.8) (an ideal accelerometer), or with sensors the same model (2.8) with the
+    measured contact force (and no drag, which no sensor measures)."""
+    if sensed is not None:
+        return translational_acceleration(F, measured_force(i, sig, sensed),
+                                          core.agent[i, P_M], core.g)
+    return acceleration(t, i, F, sig, core, hooks)
 
 
 @inline
@@ -81,7 +103,7 @@ def law_force_rate(sig, o, hooks):
 
 
 @inline
-def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks):
+def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks, sensed):
     """Setpoints f_i^d (5.21) with their exact first and second rates, into ``sig``, for the
     rigid payload's attitude (5.15)-(5.16).
 
@@ -98,7 +120,7 @@ def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks):
         o = i * NS_AGENT
         r_b = at3(A, i, P_R)
         rho = v3.mv(Rc, r_b)
-        fm = get3(sig, o + S_F)
+        fm = measured_force(i, sig, sensed)
         if hooks is not None:
             fm = sense.measured(t, hooks, n, i, 3, fm)
         put3(sig, o + S_FM, fm)
@@ -199,8 +221,9 @@ def attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1):
 
 @inline
 def log_command(t, i, y, sig, core, law, hooks, F, F1, f_d, f_d1, Phi, Phi_des, Phi_des_dot,
-                tau, R, Rd, sat):
-    """Agent i's controller signals at an output time."""
+                tau, R, Rd, sat, sensed):
+    """Agent i's controller signals at an output time; the errors are those of the true
+    state (``Phi``, ``R``: the plant's), the measured force ``f_meas`` the one the law saw."""
     A, b, o, tb = core.agent, i * core.na, i * NS_AGENT, core.n * NS_AGENT
     v, f, v_d = get3(y, b + V), get3(sig, o + S_F), get3(sig, tb + G_VD)
     put3(sig, o + S_FD, f_d)
@@ -223,7 +246,8 @@ def log_command(t, i, y, sig, core, law, hooks, F, F1, f_d, f_d1, Phi, Phi_des, 
         put3(sig, o + S_XIF, attitude_force(mat3(A, i, P_KF), mat3(A, i, P_GAMMA), v, v_d, f, f,
                                             f_d, f_d, A[i, P_M], core.g)[1])
     else:
+        fm = measured_force(i, sig, sensed)
         if hooks is not None:
-            f = sense.measured(t, hooks, core.n, i, 3, f)
-        put3(sig, o + S_FM, f)
+            fm = sense.measured(t, hooks, core.n, i, 3, fm)
+        put3(sig, o + S_FM, fm)
     sig[o + S_SAT] = sat

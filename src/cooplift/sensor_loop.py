@@ -1,0 +1,163 @@
+"""Sensors in the loop: what the controllers see with ``[sensors]``, and the run that feeds it.
+
+Once per control period (``[control] rate``) the sensors of each agent sample the true state,
+their outputs go into the ``Sensed`` record the compiled controllers read (sensing.py), the
+controllers run once, and the plant is stepped with their input held (integrate.fixed_step
+with ``hold``, one call per period). The sensor models are those of sensors.py, each agent's
+with its own generator spawned from ``[sensors] seed``:
+
+* motion capture (sensors.Mocap) gives the position x_m and attitude R_m (for the PD loop its
+  ZYX Euler angles, geometry.R_to_euler);
+* the velocity is estimated from it: v_k = (x_m,k - x_m,k-1) rate_m, low-pass filtered like
+  the force sensor, v <- v + (1 - exp(-2 pi f_c / rate_m)) (v_k - v), at each new release;
+* the gyroscope (sensors.Imu) gives the body rates Omega_m (for the PD loop the Euler rates
+  Phi' = W(Phi_m)^-1 Omega_m, (2.12) inverted);
+* the contact-force sensor (sensors.ForceSensor) gives f_m.
+
+A sensor left out of ``[sensors]`` measures its quantities exactly (an ideal sensor at the
+controller's samples); with none, a run is bitwise the sampled-controller run without
+sensors. Before its first release (latency) motion capture reports the initial state, which
+a team placed at rest knows. Every sensor rate divides the control rate (schema), so each
+sample falls on a control sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import integrate
+from .geometry import R_to_euler, euler_rot
+from .sensing import M_EUL, M_EUL1, M_F, M_OM, M_R, M_V, M_X, NM
+from .sensors import ForceSensor, Imu, ImuParams, Mocap
+from .signals import AGENT_OFFSET, NS_AGENT
+from .state import ATT, V, X
+
+
+def body_rates(Phi, Phi_dot):
+    """Body rates Omega = W(Phi) Phi' of ZYX Euler angles and their rates (2.12)."""
+    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
+    st, ct = np.sin(Phi[1]), np.cos(Phi[1])
+    p, q, r = Phi_dot
+    return np.array([p - r * st, q * cf + r * sf * ct, -q * sf + r * cf * ct])
+
+
+def euler_rates(Phi, Omega):
+    """Euler-angle rates Phi' = W(Phi)^-1 Omega, the inverse of :func:`body_rates`."""
+    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
+    tt, ct = np.tan(Phi[1]), np.cos(Phi[1])
+    p, q, r = Omega
+    return np.array([p + (q * sf + r * cf) * tt, q * cf - r * sf, (q * sf + r * cf) / ct])
+
+
+class Suite:
+    """Every agent's sensors of a scenario (``sc.sensors``); :meth:`sample` writes what the
+    controllers see into ``p.sensed.values``."""
+
+    def __init__(self, sc, p, y0):
+        cfg, n, dt = sc.sensors, sc.n, sc.simulation.dt
+        self.n, self.na = n, p.core.na
+        self.model = "euler" if p.euler is not None else (
+            "rotation" if p.rotation is not None else "ideal")
+        self.rows = p.sensed.values.reshape(n, NM)   # a view: written in place
+        seeds = np.random.SeedSequence(cfg.seed).spawn(3 * n)
+        imu, mocap, force = cfg.imu, cfg.mocap, cfg.force
+        self.imu = [Imu(ImuParams(rate=imu.rate, gyro_noise=imu.gyro_noise,
+                                  gyro_random_walk=imu.gyro_random_walk,
+                                  gyro_bias=tuple(imu.gyro_bias)), dt, seeds[3 * i],
+                        sc.simulation.gravity) for i in range(n)] if imu else None
+        self.mocap = [Mocap(mocap.rate, mocap.position_std, mocap.attitude_std, mocap.latency,
+                            dt, seeds[3 * i + 1]) for i in range(n)] if mocap else None
+        self.force = [ForceSensor(force.rate, force.std, force.cutoff, dt, seeds[3 * i + 2])
+                      for i in range(n)] if force else None
+        if mocap:
+            self.alpha = 1.0 if mocap.velocity_cutoff is None else \
+                1.0 - np.exp(-2.0 * np.pi * mocap.velocity_cutoff / mocap.rate)
+            self.released = [None] * n
+            self.x_prev = [self._truth(y0, i)[0] for i in range(n)]
+            self.v_hat = [self._truth(y0, i)[1] for i in range(n)]
+            self.initial = [self._truth(y0, i)[:3] for i in range(n)]
+
+    def _truth(self, y, i):
+        """Agent i's true x, v, R (3, 3), Omega, and (Euler model) Phi, Phi'."""
+        b = i * self.na
+        x, v = y[b + X:b + X + 3], y[b + V:b + V + 3]
+        if self.model == "euler":
+            Phi, Phi_dot = y[b + ATT:b + ATT + 3], y[b + ATT + 3:b + ATT + 6]
+            return x, v, np.array(euler_rot(Phi)), body_rates(Phi, Phi_dot), Phi, Phi_dot
+        if self.model == "rotation":
+            return (x, v, y[b + ATT:b + ATT + 9].reshape(3, 3), y[b + ATT + 9:b + ATT + 12],
+                    None, None)
+        return x, v, np.eye(3), np.zeros(3), None, None
+
+    def sample(self, t, y, sig):
+        """Sample every sensor at (t, y), ``sig`` the plant's signal row there (its contact
+        forces), and write the measurements."""
+        for i in range(self.n):
+            x, v, R, Om, Phi, Phi_dot = self._truth(y, i)
+            f = sig[i * NS_AGENT + AGENT_OFFSET["f"]:][:3]
+            R_exact = R
+            if self.mocap is not None:
+                out = self.mocap[i].update(t, x, R)
+                if out is None:   # nothing released yet
+                    x, v, R = self.initial[i]
+                else:
+                    if out is not self.released[i]:   # a new release: the velocity estimate
+                        self.released[i] = out
+                        v_k = (out[0] - self.x_prev[i]) * self.mocap[i].rate
+                        self.v_hat[i] = self.v_hat[i] + self.alpha * (v_k - self.v_hat[i])
+                        self.x_prev[i] = out[0]
+                    x, R = out
+                    v = self.v_hat[i]
+            if self.imu is not None:
+                Om = self.imu[i].update(t, R_exact, np.zeros(3), Om)[1]
+            if self.force is not None:
+                f = self.force[i].update(t, f)
+            row = self.rows[i]
+            row[M_X:M_X + 3], row[M_V:M_V + 3], row[M_F:M_F + 3] = x, v, f
+            row[M_R:M_R + 9], row[M_OM:M_OM + 3] = np.ravel(R), Om
+            if self.model == "euler":
+                if self.mocap is None and self.imu is None:   # exact: the states themselves
+                    row[M_EUL:M_EUL + 3], row[M_EUL1:M_EUL1 + 3] = Phi, Phi_dot
+                else:
+                    Phi_m = R_to_euler(R) if self.mocap is not None else Phi
+                    row[M_EUL:M_EUL + 3] = Phi_m
+                    row[M_EUL1:M_EUL1 + 3] = euler_rates(Phi_m, Om)
+
+
+def run(p, y0, sim, hold, progress, suite, edges):
+    """The run of ``p`` from ``y0`` with the sensors of ``suite``: per control period of
+    ``hold`` steps, the sensors sampled, the controllers once, the plant stepped with the
+    input held; the output rows and chunks (``edges``) as simulate._integrate's, with the
+    same step times, so that ideal sensors give its bits. Returns (T, Y, S, status, steps)."""
+    tableau = integrate.TABLEAUX[sim.method]
+    n_out, stride = int(round(sim.t_final / sim.output_dt)) + 1, int(round(sim.output_dt / sim.dt))
+    T = np.empty(n_out)
+    Y = np.empty((n_out, y0.size))
+    S = np.full((n_out, integrate.signal_width(p)), np.nan)
+    y = y0
+    sig = integrate.fixed_step(y0, 0.0, sim.dt, 1, 1, p, tableau)[2][0]   # the plant at t = 0
+    status, steps = np.zeros(4), 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        t0 = a * sim.output_dt
+        t = t0
+        for k in range(a, b):
+            T[k] = t0 + (k - a) * stride * sim.dt   # the grid of fixed_step's rows
+            Y[k] = y
+            for j in range(stride // hold):
+                suite.sample(t, y, sig)
+                _, Yc, Sc, rows, status = integrate.fixed_step(y, t, sim.dt, 2, hold, p, tableau,
+                                                               hold=hold)
+                if j == 0:
+                    S[k] = Sc[0]
+                if rows < 2 or status[0] != 0:
+                    return T[:k + 1], Y[:k + 1], S[:k + 1], status, steps
+                y, sig = Yc[1], Sc[1]
+                steps += hold
+                for _ in range(hold):   # the time as the kernel accumulates it
+                    t += sim.dt
+        if progress is not None:
+            progress(b / (n_out - 1))
+    T[-1], Y[-1] = t0 + (n_out - 1 - a) * stride * sim.dt, y
+    suite.sample(t, y, sig)   # the last row's log: what the controllers would command there
+    S[-1] = integrate.fixed_step(y, T[-1], sim.dt, 1, 1, p, tableau)[2][0]
+    return T, Y, S, status, steps
