@@ -8,10 +8,16 @@ with its own generator spawned from ``[sensors] seed``:
 
 * motion capture (sensors.Mocap) gives the position x_m and attitude R_m (for the PD loop its
   ZYX Euler angles, geometry.R_to_euler);
-* the velocity is estimated from it: v_k = (x_m,k - x_m,k-1) rate_m, low-pass filtered like
-  the force sensor, v <- v + (1 - exp(-2 pi f_c / rate_m)) (v_k - v), at each new release;
 * the gyroscope (sensors.Imu) gives the body rates Omega_m (for the PD loop the Euler rates
   Phi' = W(Phi_m)^-1 Omega_m, (2.12) inverted);
+* the velocity is a complementary filter of both: at each IMU sample it is propagated by the
+  accelerometer, v <- v + h (R_m a_m + g_vec), h = 1 / rate_imu, and at each new motion-capture
+  release pulled towards the difference v_k = (x_m,k - x_m,k-1) rate_m,
+  v <- v + (1 - exp(-2 pi f_c / rate_m)) (v_k - v), f_c = ``velocity_cutoff`` (the crossover:
+  below it motion capture, above it the accelerometer). Without an IMU this is a first-order
+  low pass of the difference. The accelerometer's sample is the mean acceleration over its
+  sample period (an IMU's delta-velocity output), from the true velocity change, in the body
+  frame at the sample; so integrated it has no drift of its own beyond its noise and bias;
 * the contact-force sensor (sensors.ForceSensor) gives f_m.
 
 A sensor left out of ``[sensors]`` measures its quantities exactly (an ideal sensor at the
@@ -63,19 +69,25 @@ class Suite:
         imu, mocap, force = cfg.imu, cfg.mocap, cfg.force
         self.imu = [Imu(ImuParams(rate=imu.rate, gyro_noise=imu.gyro_noise,
                                   gyro_random_walk=imu.gyro_random_walk,
-                                  gyro_bias=tuple(imu.gyro_bias)), dt, seeds[3 * i],
+                                  gyro_bias=tuple(imu.gyro_bias), accel_noise=imu.accel_noise,
+                                  accel_random_walk=imu.accel_random_walk,
+                                  accel_bias=tuple(imu.accel_bias)), dt, seeds[3 * i],
                         sc.simulation.gravity) for i in range(n)] if imu else None
+        self.gravity = np.array([0.0, 0.0, -sc.simulation.gravity])
         self.mocap = [Mocap(mocap.rate, mocap.position_std, mocap.attitude_std, mocap.latency,
                             dt, seeds[3 * i + 1]) for i in range(n)] if mocap else None
         self.force = [ForceSensor(force.rate, force.std, force.cutoff, dt, seeds[3 * i + 2])
                       for i in range(n)] if force else None
+        truth = [self._truth(y0, i) for i in range(n)]
+        self.initial = [(x.copy(), v.copy(), R.copy()) for x, v, R, *_ in truth]
+        self.imu_out = [None] * n
+        self.v_at_imu = [v for _, v, _ in self.initial]   # the true v at the last IMU sample
         if mocap:
             self.alpha = 1.0 if mocap.velocity_cutoff is None else \
                 1.0 - np.exp(-2.0 * np.pi * mocap.velocity_cutoff / mocap.rate)
             self.released = [None] * n
-            self.x_prev = [self._truth(y0, i)[0] for i in range(n)]
-            self.v_hat = [self._truth(y0, i)[1] for i in range(n)]
-            self.initial = [self._truth(y0, i)[:3] for i in range(n)]
+            self.x_prev = [x for x, _, _ in self.initial]
+            self.v_hat = [v for _, v, _ in self.initial]
 
     def _truth(self, y, i):
         """Agent i's true x, v, R (3, 3), Omega, and (Euler model) Phi, Phi'."""
@@ -89,27 +101,35 @@ class Suite:
                     None, None)
         return x, v, np.eye(3), np.zeros(3), None, None
 
+    def _mocap(self, t, i, x, R, accel):
+        """Agent i's motion-capture position and attitude, and the velocity estimate updated
+        by the new accelerometer sample ``accel`` (None: none) and a new release."""
+        out = self.mocap[i].update(t, x, R)
+        x_m, R_m = (self.initial[i][0], self.initial[i][2]) if out is None else out
+        if accel is not None:
+            self.v_hat[i] = self.v_hat[i] + (R_m @ accel + self.gravity) / self.imu[i].rate
+        if out is not None and out is not self.released[i]:
+            self.released[i] = out
+            v_k = (x_m - self.x_prev[i]) * self.mocap[i].rate
+            self.v_hat[i] = self.v_hat[i] + self.alpha * (v_k - self.v_hat[i])
+            self.x_prev[i] = x_m
+        return x_m, self.v_hat[i], R_m
+
     def sample(self, t, y, sig):
         """Sample every sensor at (t, y), ``sig`` the plant's signal row there (its contact
         forces), and write the measurements."""
         for i in range(self.n):
             x, v, R, Om, Phi, Phi_dot = self._truth(y, i)
             f = sig[i * NS_AGENT + AGENT_OFFSET["f"]:][:3]
-            R_exact = R
-            if self.mocap is not None:
-                out = self.mocap[i].update(t, x, R)
-                if out is None:   # nothing released yet
-                    x, v, R = self.initial[i]
-                else:
-                    if out is not self.released[i]:   # a new release: the velocity estimate
-                        self.released[i] = out
-                        v_k = (out[0] - self.x_prev[i]) * self.mocap[i].rate
-                        self.v_hat[i] = self.v_hat[i] + self.alpha * (v_k - self.v_hat[i])
-                        self.x_prev[i] = out[0]
-                    x, R = out
-                    v = self.v_hat[i]
+            accel = None
             if self.imu is not None:
-                Om = self.imu[i].update(t, R_exact, np.zeros(3), Om)[1]
+                imu = self.imu[i]
+                out = imu.update(t, R, (v - self.v_at_imu[i]) * imu.rate, Om)
+                if out is not self.imu_out[i]:   # a new sample
+                    self.imu_out[i], self.v_at_imu[i], accel = out, v.copy(), out[0]
+                Om = out[1]
+            if self.mocap is not None:
+                x, v, R = self._mocap(t, i, x, R, accel)
             if self.force is not None:
                 f = self.force[i].update(t, f)
             row = self.rows[i]
