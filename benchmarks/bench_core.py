@@ -100,6 +100,13 @@ def main():
               f"ratio {whole / kernel:5.2f}")
     print(f"one am_dynamics call (6.41), 8 coordinates: {am_dynamics_us():.2f} us in a compiled "
           "loop (benchmarks/bench_manipulator.py has the parts)")
+    print()
+    print("vehicles/4.2.5-sensors (500 Hz loop, RK4 at 2 ms; sensors sampled in Python once "
+          "per control period, sensor_loop.py): real-time factor of a whole cl.simulate")
+    for label, overrides in (("no sensors", {"sensors": None}), ("ideal sensors",
+                             {"sensors": {"seed": 1}}), ("IMU + mocap + force", {})):
+        sc = cl.load_scenario("vehicles/4.2.5-sensors", overrides)
+        print(f"{label:20s} {sc.simulation.t_final / best(lambda: cl.simulate(sc), 3):8.1f} x")
 
 
 def am_dynamics_us(n=20000) -> float:
