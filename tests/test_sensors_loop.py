@@ -2,7 +2,8 @@
 
 Independent references: the sampled-controller run without sensors (the same [control] rate),
 the PD law's steady state under a gyroscope bias in closed form (2.16), and 4.2.5's claims.
-Two compiled structures: 4.2.5 (PD loop) and 3.2.3 (geometric loop) with the Sensed record.
+Three compiled structures with the Sensed record: 4.2.5 (PD loop), 3.2.3 (geometric loop),
+5.5.3-a (the Ch. 5 law).
 """
 
 import numpy as np
@@ -59,6 +60,15 @@ def test_ideal_sensors_geometric_loop_bit_for_bit():
     assert np.array_equal(ideal.states, plain.states)
     noisy = _run("thesis/3.2.3", {**o, "sensors": {"seed": 0, "imu": {"gyro_noise": 2.4e-4}}})
     assert not np.array_equal(noisy.states, plain.states)   # the loop reads the gyroscope
+
+
+def test_ideal_sensors_payload_attitude_law_bit_for_bit():
+    """The same under the Ch. 5 law (5.19)-(5.21), whose setpoints read the measured contact
+    forces: 5.5.3-a."""
+    o = {**SAMPLED, "simulation.t_final": 1.0}
+    plain = _run("thesis/5.5.3-a", o)
+    ideal = _run("thesis/5.5.3-a", {**o, "sensors": {"seed": 0}})
+    assert np.array_equal(ideal.states, plain.states)
 
 
 @pytest.mark.parametrize("sensors, dv_max, df_max, dv_settled", [

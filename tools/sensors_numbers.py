@@ -37,7 +37,7 @@ def stats(traj):
     ee = np.linalg.norm(np.asarray(traj["euler_error"])[..., :2], axis=-1)[traj.t >= 6.0]
     M = np.asarray(traj["M_hat"])[late]
     vc = np.asarray(traj["v_c"])[late]
-    v_d = np.asarray(traj["v_d"])[late]
+    v_d = np.asarray(traj["v_d"])[late, 0]   # v^d and its two rates
     return (xi.max(), np.sqrt((xi ** 2).mean()), fe.max(), ee.max(), np.abs(M - 0.5).max(),
             np.abs(vc[:, :2] - v_d[:, :2]).max())
 
