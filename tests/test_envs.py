@@ -239,6 +239,7 @@ def test_termination_names_the_limit_and_a_further_step_raises():
     ({"reward": {"speed": 1.0}}, "reward: unknown term 'speed'"),
     ({"rate": 0.0}, "rate: must be a positive control rate"),
     ({"overrides": {"attitude.loop": "geometric"}}, "attitude.loop: the environments drive"),
+    ({"scenario": "vehicles/4.2.5-sensors"}, "sensors: the environments' controllers read"),
 ])
 def test_bad_arguments_get_one_line_errors(kwargs, message):
     kwargs = {"scenario": BASE} | kwargs

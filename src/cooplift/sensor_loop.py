@@ -144,18 +144,20 @@ class Suite:
                     row[M_EUL1:M_EUL1 + 3] = euler_rates(Phi_m, Om)
 
 
-def run(p, y0, sim, hold, progress, suite, edges):
+def run(p, y0, sim, hold, progress, suite, n_out, stride, edges):
     """The run of ``p`` from ``y0`` with the sensors of ``suite``: per control period of
     ``hold`` steps, the sensors sampled, the controllers once, the plant stepped with the
-    input held; the output rows and chunks (``edges``) as simulate._integrate's, with the
-    same step times, so that ideal sensors give its bits. Returns (T, Y, S, status, steps)."""
+    input held; ``n_out`` output rows every ``stride`` steps in chunks split at ``edges``, as
+    simulate._integrate's, with the same step times, so that ideal sensors give its bits.
+    Returns (T, Y, S, status, steps)."""
     tableau = integrate.TABLEAUX[sim.method]
-    n_out, stride = int(round(sim.t_final / sim.output_dt)) + 1, int(round(sim.output_dt / sim.dt))
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
     S = np.full((n_out, integrate.signal_width(p)), np.nan)
     y = y0
-    sig = integrate.fixed_step(y0, 0.0, sim.dt, 1, 1, p, tableau)[2][0]   # the plant at t = 0
+    # the plant's outputs at t = 0, for the first samples (the controllers' part of this row,
+    # on measurements not yet written, is not used)
+    sig = integrate.fixed_step(y0, 0.0, sim.dt, 1, 1, p, tableau)[2][0]
     status, steps = np.zeros(4), 0
     for a, b in zip(edges[:-1], edges[1:]):
         t0 = a * sim.output_dt

@@ -148,7 +148,7 @@ def _integrate(p, y0, sim, hold, progress, suite=None):
     n_out, stride = output_grid(sim)
     edges = chunk_edges(n_out)
     if suite is not None:
-        return run_sensed(p, y0, sim, hold, progress, suite, edges)
+        return run_sensed(p, y0, sim, hold, progress, suite, n_out, stride, edges)
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
     S = np.full((n_out, integrate.signal_width(p)), np.nan)

@@ -45,6 +45,9 @@ def check_structure(sc: Scenario) -> None:
     if sc.control.law == "cable":
         raise ValueError(f"{sc.name}: control.law: the environments drive the thesis's force "
                          "laws, not the cable controller")
+    if sc.sensors is not None:
+        raise ValueError(f"{sc.name}: sensors: the environments' controllers read the state; "
+                         "the sensors run only in cl.simulate (sensor_loop.py)")
     if sc.simulation.method not in integrate.TABLEAUX:
         raise ValueError(f"{sc.name}: simulation.method: the environments step with a fixed "
                          f"step ({', '.join(integrate.TABLEAUX)}), not {sc.simulation.method}")
