@@ -232,7 +232,7 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
                                                   get3(sig, o + S_F)))
         put3(dydt, b + ATT, Phi_dot)
         put3(dydt, b + ATT + 3, euler_attitude_acceleration(Phi_dot, tau, at3(A, i, P_J)))
-        if gimbal_margin(Phi[1]) < 1e-3:
+        if abs(sig[o + S_CT + 1]) < 1e-3:   # gimbal_margin(theta) = |cos theta|, by outputs
             fail(status, GIMBAL_LOCK, i, Phi[1])
     elif rotation is not None:
         R = (get3(y, b + ATT), get3(y, b + ATT + 3), get3(y, b + ATT + 6))
