@@ -10,6 +10,10 @@ they end. An agent-step is one quadcopter advanced one control period. RotorPy (
 ``bench`` extra) is stepped with the hover motor speeds at its default 100 Hz; without it the
 row says so. Targets on the project's 2-core VM: single >= 20,000 steps/s, vectorized
 >= 500,000 agent-steps/s.
+
+The VM's speed moves by up to 1.5x between moments (docs/performance.md): every row is
+measured ``--rounds`` times, the rounds of all rows interleaved, and the table gives the
+median with the lowest and highest round.
 """
 
 from __future__ import annotations
@@ -78,27 +82,41 @@ def rotorpy(seconds):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--seconds", type=float, default=3.0, help="wall time of one round of a row")
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--scenario", default="thesis/4.2.5")
     args = ap.parse_args()
-    rows = []
-    steps, n = single(args.scenario, args.seconds)
-    rows.append(("TransportEnv", 1, n, steps, steps * n))
-    for K in (1, 64, 1024):
-        copies, n = vector(args.scenario, K, args.seconds)
-        rows.append((f"TransportVectorEnv K={K}", K, n, copies, copies * n))
-    rp, note = rotorpy(args.seconds)
+    rows = [("TransportEnv", 1, lambda: single(args.scenario, args.seconds))]
+    rows += [(f"TransportVectorEnv K={K}", K,
+              lambda K=K: vector(args.scenario, K, args.seconds)) for K in (1, 64, 1024)]
+    rates = {name: [] for name, _, _ in rows}
+    agents = {}
+    rotor = []
+    for _ in range(args.rounds):   # interleaved: a slow moment of the VM slows one round of each
+        for name, K, measure in rows:
+            r, agents[name] = measure()
+            rates[name].append(r)
+        rp, note = rotorpy(args.seconds)
+        if rp is not None:
+            rotor.append(rp)
     load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
-    print(f"{args.scenario} at 100 Hz control, {os.cpu_count()} cores, load average {load} "
-          "(other work slows every row alike)\n")
-    print(f"{'environment':<28} {'copies':>6} {'agents':>6} {'env-steps/s':>12} "
-          f"{'agent-steps/s':>14}")
-    for name, K, n, s, a in rows:
-        print(f"{name:<28} {K:>6} {n:>6} {s:>12,.0f} {a:>14,.0f}")
-    if rp is None:
+    print(f"{args.scenario} at 100 Hz control, {os.cpu_count()} cores, load average {load}, "
+          f"median (lowest-highest) of {args.rounds} rounds of {args.seconds:g} s\n")
+    print(f"{'environment':<28} {'copies':>6} {'agents':>6} {'env-steps/s':>26} "
+          f"{'agent-steps/s':>28}")
+
+    def cell(values, scale=1):
+        v = np.array(values) * scale
+        return f"{np.median(v):,.0f} ({v.min():,.0f}-{v.max():,.0f})"
+
+    for name, K, _ in rows:
+        n = agents[name]
+        print(f"{name:<28} {K:>6} {n:>6} {cell(rates[name]):>26} {cell(rates[name], n):>28}")
+    if not rotor:
         print(f"{'RotorPy':<28} {note}")
     else:
-        print(f"{'RotorPy ' + note:<28}\n{'':<28} {1:>6} {1:>6} {rp:>12,.0f} {rp:>14,.0f}")
+        print(f"{'RotorPy ' + note:<28}\n{'':<28} {1:>6} {1:>6} {cell(rotor):>26} "
+              f"{cell(rotor):>28}")
 
 
 if __name__ == "__main__":
