@@ -26,6 +26,7 @@ from .models.arm_dynamics import ArmDynamics
 from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
+from .models.rotors import Rotors
 from .params import AGENT_PARAMS, P_CB, P_CP, Core
 from .schema import Scenario, cable_start
 from .state import Layout
@@ -41,7 +42,8 @@ def state_layout(sc: Scenario) -> Layout:
     agent = ("arm_dynamic" if dynamic else "arm") if sc.manipulator else \
         ATTITUDE_LOOPS[sc.attitude.loop][2]
     return Layout(sc.n, agent, sc.payload.kind, sc.control.law in ("adaptive", "consensus"),
-                  bool(sc.sensing and sc.sensing.differentiator), reference=dynamic)
+                  bool(sc.sensing and sc.sensing.differentiator), reference=dynamic,
+                  rotors=sc.agent.rotors is not None)
 
 
 def _dynamic_level(sc: Scenario) -> bool:
@@ -74,7 +76,14 @@ def params(sc: Scenario) -> Params:
                           threshold=arms.singular_threshold) if arms else None,
         hooks=_hooks(sc), cable=_cables(sc) if sc.cable else None,
         carry=_carry(sc) if sc.control.law == "cable" else None,
-        dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None, **components)
+        dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None,
+        rotors=_rotors(sc, layout) if sc.agent.rotors else None, **components)
+
+
+def _rotors(sc: Scenario, layout: Layout) -> Rotors:
+    """The vehicle set's rotors (schema.Rotors), the rotor speeds after the agent's states."""
+    r = sc.agent.rotors
+    return Rotors.of(r.vehicle_set(), r.aero, at=layout.slices()["rotor_speed"][1])
 
 
 def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:
@@ -295,6 +304,8 @@ def initial_state(sc: Scenario, p: Params, layout: Layout) -> np.ndarray:
         _start_differentiator(p, y0, layout)
     if starts_at_desired(sc):
         _start_at_desired_attitude(p, y0, layout)
+    if p.rotors is not None:
+        _start_rotors(p, y0, layout)
     return y0
 
 
@@ -342,6 +353,15 @@ def _start_differentiator(p: Params, y0: np.ndarray, layout: Layout) -> None:
     S = _signal_row(p, y0)
     for i in range(p.n):
         y0[layout.index("z0", i)] = _agent_signal(S, i, "f_meas")
+
+
+def _start_rotors(p: Params, y0: np.ndarray, layout: Layout) -> None:
+    """Start each agent's rotors at the speeds the mixer commands at t = 0, the motors' own
+    steady state: the rotors then give the initial thrust and moment (below saturation), as
+    the agents without rotors do."""
+    S = _signal_row(p, y0)
+    for i in range(p.n):
+        y0[layout.index("rotor_speed", i)] = _agent_signal(S, i, "rotor_cmd")
 
 
 def _start_at_desired_attitude(p: Params, y0: np.ndarray, layout: Layout) -> None:

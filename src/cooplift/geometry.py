@@ -53,6 +53,17 @@ def euler_rot(Phi):
 
 
 @jit
+def euler_body_rates(Phi, Phi_dot):
+    """Body angular velocity Omega = W(Phi) Phi' of ZYX Euler angles and their rates (2.11):
+    p = phi' - psi' sin theta, q = theta' cos phi + psi' sin phi cos theta,
+    r = psi' cos phi cos theta - theta' sin phi."""
+    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
+    st, ct = np.sin(Phi[1]), np.cos(Phi[1])
+    return (Phi_dot[0] - Phi_dot[2] * st, Phi_dot[1] * cf + Phi_dot[2] * sf * ct,
+            Phi_dot[2] * cf * ct - Phi_dot[1] * sf)
+
+
+@jit
 def rotate_zyx(Phi, v):
     """R(Phi) v (2.11) by the three elementary rotations, Rx(phi), then Ry(theta), then
     Rz(psi): cheaper than forming R when one vector is turned."""

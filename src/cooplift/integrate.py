@@ -149,7 +149,7 @@ def _advance(y, y_new, K, B, dt, core, rotation, rigid):
 @kernel
 def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_last, u, sig, K,
            ys, y_new, core, euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks,
-           cable, carry, external, dynamic):
+           cable, carry, external, dynamic, rotors):
     """Fill rows 1.. of ``T``, ``Y`` and rows 0.. of ``S`` (see :func:`fixed_step`); returns
     the number of valid rows. The closed loop is called from one place and inlined there:
     passing the parameter records to a separate function costs more than the right-hand side
@@ -183,7 +183,7 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
                     closed_loop(T[k] if log else t + C[st] * dt, ys, u, K[st], sig,
                                 status_last if last or (log and passes == 2) else status, log,
                                 control, core, euler, rotation, pd, geometric, adaptive, rigid,
-                                law, arms, hooks, cable, carry, external, dynamic)
+                                law, arms, hooks, cable, carry, external, dynamic, rotors)
                     if log:
                         for c in range(sig.size):
                             S[k, c] = sig[c]
@@ -275,7 +275,7 @@ def step(y, t, u, n, dt, p, tableau):
 @kernel
 def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c, agents, refs,
             hooks, mode, F, F1, own, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, cable, carry, dynamic):
+            arms, cable, carry, dynamic, rotors):
     """Advance copies ``lo``..``hi - 1`` of one structure (``core`` and the component
     records) by ``n_steps`` steps of ``dt`` each, from (``T[k]``, ``Y[k]``), with the
     controllers running at every stage and agent i's force command set from outside by
@@ -297,23 +297,25 @@ def _copies(lo, hi, n_steps, dt, A, B, C, Y, T, U, S, L, STATUS, KS, YS, YN, M_c
                  core.payload_at, core.control_at, core.levant_at, core.contact_kind, agents[k],
                  refs[k])
         if hooks is None:
-            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
+            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, (KS, YS, YN), mode, F[k],
                   F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms, None,
-                  cable, carry, dynamic)
+                  cable, carry, dynamic, rotors)
         else:
-            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, KS, YS, YN, mode, F[k],
+            _held(k, n_steps, dt, (A, B, C), Y, T, U, S, L, STATUS, (KS, YS, YN), mode, F[k],
                   F1[k], own, c, euler, rotation, pd, geometric, adaptive, rigid, law, arms,
-                  hooks[k], cable, carry, dynamic)
+                  hooks[k], cable, carry, dynamic, rotors)
 
 
 @inline
-def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F1, own, core,
-          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, dynamic):
+def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, work, mode, F, F1, own, core,
+          euler, rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry, dynamic,
+          rotors):
     """Copy k of :func:`copies`: ``n_steps`` explicit Runge-Kutta steps, then the two
     evaluations, all through one call site of the closed loop (inlined once, as in _steps)."""
-    # (A, B, C) in one argument: a call of more than 30 arguments compiles to a *args call,
-    # which numba's inliner cannot take
+    # (A, B, C) and the work arrays in one argument each: a call of more than 30 arguments
+    # compiles to a *args call, which numba's inliner cannot take
     A, B, C = tableau
+    KS, YS, YN = work
     y, ys, y_new, K, u, status = Y[k], YS[k], YN[k], KS[k], U[k], STATUS[k]
     m = y.size
     t = T[k]
@@ -339,7 +341,7 @@ def _held(k, n_steps, dt, tableau, Y, T, U, S, L, STATUS, KS, YS, YN, mode, F, F
         closed_loop(t + C[st] * dt if not evaluation else t, ys, u, K[st],
                     L[k] if e == stages else S[k], status[4:] if evaluation else status[:4],
                     evaluation, True, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-                    arms, hooks, cable, carry, off if e == stages else held, dynamic)
+                    arms, hooks, cable, carry, off if e == stages else held, dynamic, rotors)
         e += 1
         if e <= stages and st == B.size - 1:   # the step's last stage: advance
             finite = _advance(y, y_new, K, B, dt, core, rotation, rigid)
@@ -447,7 +449,7 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 @kernel
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
-            arms, hooks, cable, carry, external, dynamic):
+            arms, hooks, cable, carry, external, dynamic, rotors):
     """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
     m = y.size
     n_out = t_out.size
@@ -462,7 +464,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
             if logging and log_last:
                 closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
                             pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                            external, dynamic)
+                            external, dynamic, rotors)
                 for c in range(sig.size):
                     S[k, c] = sig[c]
             break
@@ -486,7 +488,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                 log = logging and s == 0 and t == t_out[k]   # a step from row k's state
                 closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
                             rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
-                            carry, external, dynamic)
+                            carry, external, dynamic, rotors)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]

@@ -23,7 +23,8 @@ import numpy as np
 
 from . import disturbances as dist
 from . import vec3 as v3
-from .geometry import R_to_euler, euler_rot, gimbal_margin, quat_rate, quat_rot
+from .geometry import (R_to_euler, euler_body_rates, euler_rot, gimbal_margin, quat_rate,
+                       quat_rot)
 from .jit import inline, jit
 from .models import cable as cm
 from .models import contact
@@ -33,10 +34,12 @@ from .models.quadrotor import (contact_torque_body, euler_attitude_acceleration,
 from .models import arm_dynamics as arm_dyn
 from .models.manipulator import kinematics
 from .models.rigid_payload import angular_acceleration
+from .models.rotors import body_wrench, mix, motor_rates
 from .params import P_CB, P_CP, P_J, P_M, P_R, P_RHO
 from .signals import (G_AC, G_DRAGC, G_FS, G_OMC, G_OMC1, G_Q, G_VC, G_WIND, G_XC, NS_AGENT,
                       S_ACC, S_ARM, S_B3, S_DRAG, S_EUL, S_F, S_F1, S_FA, S_JA, S_JC, S_Q, S_QD,
-                      S_R, S_T, S_V, S_X, S_Z, S_CT, S_TEN, S_TAUT, S_CL, G_FLOOR, S_ROT)
+                      S_R, S_T, S_V, S_X, S_Z, S_CT, S_TEN, S_TAUT, S_CL, G_FLOOR, S_ROT,
+                      S_RCMD, S_RSAT, S_RSPD, S_WCMD, S_WR)
 from .state import AQ, AQD, ATT, OMC, QC, V, VC, X, XC
 from .status import BOUND, GIMBAL_LOCK, JOINT_LIMIT, NONFINITE, fail
 from .vec3 import ZERO, at3, get3, put3
@@ -170,6 +173,42 @@ def rotor_force(t, i, T, sig, euler, hooks):
 
 
 @inline
+def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
+    """Agent i on its rotors (models/rotors.py) under its command u_i = [T, M]: the mixer's
+    rotor-speed commands for (T, M) (rotors.mix, its saturation policy), the motors' lag
+    omega' = (omega_c - omega) / tau_m into ``dydt``, and the rotor force in the inertial
+    frame and the body moment the rotor speeds omega give now (rotors.body_wrench: the
+    allocation; with ``aero`` the rotor and frame drag in the airspeed v_b = R^T (v - w),
+    w the wind). R is the agent's attitude, Omega its body rate. A thrust-loss fault scales
+    the force, as it scales T without rotors."""
+    b, o, k = i * core.na, i * NS_AGENT, i * core.nu
+    w0 = b + rotors.at
+    cmd = sig[o + S_RCMD:o + S_RCMD + 4]   # the workspace of the commands
+    M = get3(u, k + 1)
+    code = mix(u[k], M, rotors.mixer, rotors.k_eta, rotors.omega_min, rotors.omega_max, cmd)
+    motor_rates(y, w0, cmd, rotors.tau_m, rotors.omega_min, rotors.omega_max, dydt, w0)
+    w = ZERO
+    eta = 1.0
+    if hooks is not None:
+        w = dist.wind(t, hooks, core.n)
+        eta = dist.thrust_factor(t, hooks, i)
+    v_b = v3.mtv(R, v3.sub(get3(y, b + V), w))
+    F_b, M_b = body_wrench(y, w0, rotors.arms, rotors.directions, rotors.k_eta, rotors.k_m,
+                           rotors.k_d, rotors.k_z, rotors.k_flap, rotors.c_d, v_b, Omega,
+                           rotors.aero)
+    if log:
+        sig[o + S_WCMD] = u[k]
+        sig[o + S_WR] = F_b[2]
+        for j in range(3):
+            sig[o + S_WCMD + 1 + j] = M[j]
+            sig[o + S_WR + 1 + j] = M_b[j]
+        for j in range(4):
+            sig[o + S_RSPD + j] = y[w0 + j]
+        sig[o + S_RSAT] = code
+    return v3.scale(eta, v3.mv(R, F_b)), M_b
+
+
+@inline
 def acceleration(t, i, F, sig, core, hooks):
     """Agent i's acceleration under the rotor force F: m_i x_i'' = F_i - f_i - m_i g e3 (2.8),
     with the drag in the wind added to the contact force's reaction. The controllers' exact
@@ -184,7 +223,7 @@ def acceleration(t, i, F, sig, core, hooks):
 
 @inline
 def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid, arms,
-                hooks, cable, dynamic):
+                hooks, cable, dynamic, rotors):
     """Rates of agent i's plant states under its input ``u_i`` (state.INPUT_BLOCKS).
 
     Quadrotors: m_i x_i'' = F_i - f_i - m_i g e3 (2.8), less the drag, with the rotor force
@@ -192,6 +231,9 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
     and the attitude: Euler angles (2.14) under the torques plus the felt contact torque
     (5.14), or R_i' = R_i hat(Omega_i), J Omega_i' = M_i - Omega_i x J Omega_i (2.25), (2.27);
     with the attitude following the command at once, u_i is the rotor force itself. Aerial
+    With ``rotors`` u_i is the thrust and moment the rotors are commanded (rotor_layer): the
+    rotors' force drives (2.8) and their body moment stands for tau in (2.14) (its
+    small-angle reading) or is M_i of (2.27). Aerial
     manipulators at the kinematic level: q_i' = u_i; on their full dynamics (``dynamic``):
     M q'' + C q' + G = Xi f_u - J_a^T f_i (6.41), (6.45) under the rotor forces and joint
     torques u_i, limited (models/arm_dynamics.py), stopped when a joint leaves its travel.
@@ -225,8 +267,12 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
     v = get3(y, b + V)
     if euler is not None:
         Phi, Phi_dot = get3(y, b + ATT), get3(y, b + ATT + 3)
-        F_app = rotor_force(t, i, u[k], sig, euler, hooks)
-        tau = get3(u, k + 1)
+        if rotors is not None:
+            F_app, tau = rotor_layer(t, i, y, u, dydt, sig, log, core, euler_rot(Phi),
+                                     euler_body_rates(Phi, Phi_dot), rotors, hooks)
+        else:
+            F_app = rotor_force(t, i, u[k], sig, euler, hooks)
+            tau = get3(u, k + 1)
         if euler.felt:   # tau_{i,f} of (5.14)
             tau = v3.add(tau, contact_torque_body(euler_rot(Phi), at3(A, i, P_RHO),
                                                   get3(sig, o + S_F)))
@@ -237,8 +283,11 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
     elif rotation is not None:
         R = (get3(y, b + ATT), get3(y, b + ATT + 3), get3(y, b + ATT + 6))
         Omega = get3(y, b + ATT + 9)
-        F_app = rotor_force(t, i, u[k], sig, euler, hooks)
-        M = get3(u, k + 1)
+        if rotors is not None:
+            F_app, M = rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks)
+        else:
+            F_app = rotor_force(t, i, u[k], sig, euler, hooks)
+            M = get3(u, k + 1)
         Jd = at3(A, i, P_J)
         J = ((Jd[0], 0.0, 0.0), (0.0, Jd[1], 0.0), (0.0, 0.0, Jd[2]))
         # Rigid-body attitude (2.25), (2.27); project() keeps R on SO(3) between steps.

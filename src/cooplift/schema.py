@@ -475,9 +475,58 @@ class Attitude(_Model):
     start_at_desired: Optional[bool] = None
 
 
+class Rotors(_Model):
+    """``[agent.rotors]``: every agent flies on four rotors (models/rotors.py, docs/vehicles.md)
+    of the named vehicle set (vehicles.py), with fields replaced: the attitude loop's thrust
+    and moment are mixed into rotor-speed commands, the motors lag them, and the rotor speeds'
+    force and moment drive the agent. ``aero``: rotor drag, flapping and frame drag in the
+    airspeed (the wind's too). The agents keep the scenario's mass and inertia (agent.mass,
+    agents[].mass); the set gives rotors, motors and drag coefficients. The checks are the
+    vehicle set's (vehicles.Vehicle), left unset here so that the set reports them."""
+
+    vehicle: Literal["thesis", "crazyflie"] = "thesis"
+    layout: Optional[Literal["x", "+"]] = None   # unset: the set's (both X quads)
+    arm: Optional[float] = None         # hub distance from the centre of mass (m)
+    k_eta: Optional[float] = None       # thrust coefficient (N/(rad/s)^2)
+    k_m: Optional[float] = None         # drag-torque coefficient (N m/(rad/s)^2)
+    tau_m: Optional[float] = None       # motor time constant (s)
+    omega_min: Optional[float] = None   # rotor speed limits (rad/s)
+    omega_max: Optional[float] = None
+    aero: bool = False
+
+    @model_validator(mode="after")
+    def _valid(self):
+        try:
+            self.vehicle_set()
+        except ValueError as e:   # "vehicle 'thesis': tau_m must be > 0": name the field
+            name, _, rule = str(e).partition(": ")
+            field, _, rest = rule.partition(" ")
+            if field in type(self).model_fields:
+                raise ValueError(f"{field}: {rest} ({name})") from None
+            raise
+        return self
+
+    def vehicle_set(self):
+        """The vehicle (vehicles.Vehicle) of the named set with this block's fields."""
+        from . import vehicles  # noqa: PLC0415 (its models are compiled; only when used)
+        from .models import rotors as rot  # noqa: PLC0415
+
+        base = vehicles.VEHICLES[self.vehicle]
+        changes = {k: getattr(self, k) for k in ("k_eta", "k_m", "tau_m", "omega_min",
+                                                 "omega_max") if getattr(self, k) is not None}
+        if self.arm is not None and not self.arm > 0.0:
+            raise ValueError(f"arm: must be > 0, got {self.arm}")
+        if self.layout is not None or self.arm is not None:
+            arm = self.arm if self.arm is not None else float(np.linalg.norm(base.arms[0]))
+            layout = rot.plus_layout if self.layout == "+" else rot.x_layout
+            changes["arms"], changes["directions"] = layout(arm)
+        return vehicles.vehicle(self.vehicle, **changes)
+
+
 class AgentDefaults(_Model):
     mass: Pos = 0.75
     inertia: Annotated[list[Pos], Field(min_length=3, max_length=3)] = [0.0820, 0.0845, 0.1377]
+    rotors: Optional[Rotors] = None
 
 
 _AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
@@ -936,6 +985,28 @@ class Scenario(_Model):
         for k, f in enumerate(self.faults):
             if f.kind == "thrust_loss":
                 raise ValueError(f"faults.{k}.kind: thrust_loss: {why}: no thrust is modelled")
+
+    @model_validator(mode="after")
+    def _rotors(self):
+        """Rotors under the loops that command a moment (pd: its torque (2.16) is the body
+        moment, geometric: (2.28)), strong enough to hover each agent with its share."""
+        if self.agent.rotors is None:
+            return self
+        if self.manipulator is not None:
+            raise ValueError("agent.rotors: aerial manipulators ([manipulator]) have their own "
+                             "rotor model; remove [agent.rotors]")
+        if self.attitude.loop == "ideal":
+            raise ValueError("agent.rotors: attitude.loop = 'ideal' commands no moments to mix; "
+                             "use 'pd' or 'geometric'")
+        v, g = self.agent.rotors.vehicle_set(), self.simulation.gravity
+        most = v.n_rotors * v.k_eta * v.omega_max ** 2
+        for i, a in enumerate(self.agents):
+            need = ((a.mass or self.agent.mass) + self.payload.mass / len(self.agents)) * g
+            if most <= need:
+                raise ValueError(f"agent.rotors.omega_max: {v.n_rotors} rotors at "
+                                 f"{v.omega_max:g} rad/s give {most:.4g} N, not above the "
+                                 f"{need:.4g} N agent {i + 1} and its payload share weigh")
+        return self
 
     @model_validator(mode="after")
     def _control_rate(self):

@@ -78,6 +78,15 @@ AGENT_SIGNALS = (
     # aerial manipulators on their full dynamics (control/manipulator_dynamic.py); NaN otherwise
     Signal("rotor_forces", "N", 4, "rotor forces f_1..f_4 applied, after the rotor limit (6.45)"),
     Signal("joint_torques", "N m", 2, "joint torques applied, after the servo limit (6.41)"),
+    # rotors ([agent.rotors], models/rotors.py); NaN without
+    Signal("rotor_speed", "rad/s", 4, "rotor speeds omega_1..omega_4 (states)"),
+    Signal("rotor_cmd", "rad/s", 4, "the mixer's rotor-speed commands (rotors.mix)"),
+    Signal("wrench_cmd", "N, N m", 4, "thrust and body moment the attitude loop commands, "
+           "[T, M_x, M_y, M_z]"),
+    Signal("wrench", "N, N m", 4, "thrust (body z force) and body moment the rotors give, "
+           "[T, M_x, M_y, M_z], drag included with aero"),
+    Signal("rotor_sat", "1", 1, "the mixer's saturation code: 0 none, 1 yaw, 2 roll and "
+           "pitch, 3 thrust (rotors.SAT_*)"),
 )
 #: Team-wide signals.
 TEAM_SIGNALS = (
@@ -179,3 +188,5 @@ G_WIND, G_DRAGC = TEAM_OFFSET["wind"], TEAM_OFFSET["drag_c"]
 S_TEN, S_TAUT, S_CL = (AGENT_OFFSET[k] for k in ("tension", "taut", "cable_length"))
 G_FLOOR, G_XD = TEAM_OFFSET["floor_force"], TEAM_OFFSET["x_d"]
 S_ROT, S_TJ = AGENT_OFFSET["rotor_forces"], AGENT_OFFSET["joint_torques"]
+S_RSPD, S_RCMD, S_WCMD, S_WR, S_RSAT = (
+    AGENT_OFFSET[k] for k in ("rotor_speed", "rotor_cmd", "wrench_cmd", "wrench", "rotor_sat"))

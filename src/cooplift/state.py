@@ -45,6 +45,9 @@ AGENT_BLOCKS = {
     "arm": ARM,                            # kinematic-level aerial manipulator (6.52)-(6.54)
     "arm_dynamic": ARM_DYNAMIC,            # aerial manipulator on its full dynamics (6.41)
 }
+#: Appended to a quadcopter's blocks with ``[agent.rotors]`` (models/rotors.py).
+ROTOR_SPEEDS = (Block("rotor_speed", 4, "rad/s", "rotor speeds omega_1..omega_4 of the "
+                      "agent's quad, lagging the mixer's commands (models/rotors.py)"),)
 POINT = (Block("x_c", 3, "m", "payload position (2.7)"),
          Block("v_c", 3, "m/s", "payload velocity"))
 RIGID = POINT + (Block("q_c", 4, "1", "payload attitude, unit quaternion [q0, qv] (5.1)"),
@@ -93,13 +96,15 @@ class Layout:
     payload's, with their offsets in the flat state vector."""
 
     def __init__(self, n: int, agent: str, payload: str, estimate: bool, levant: bool,
-                 reference: bool = False):
+                 reference: bool = False, rotors: bool = False):
         self._spec = {"n": n, "agent": agent, "payload": payload, "estimate": estimate,
                       "levant": levant}
         if reference:
             self._spec["reference"] = True
+        if rotors:
+            self._spec["rotors"] = True
         self.n = n
-        self.agent = AGENT_BLOCKS[agent]
+        self.agent = AGENT_BLOCKS[agent] + (ROTOR_SPEEDS if rotors else ())
         self.payload = PAYLOAD_BLOCKS[payload]
         self.control = ((ESTIMATE if estimate else ()) + (LEVANT if levant else ())
                         + (REFERENCE if reference else ()))

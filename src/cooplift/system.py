@@ -48,6 +48,7 @@ from .models.arm_dynamics import ArmDynamics
 from .models.cable import Cables
 from .models.quadrotor import EulerAttitude, RotationAttitude
 from .models.rigid_payload import RigidPayload
+from .models.rotors import Rotors
 from .params import P_CB, P_CP, P_GAIN, P_LIFT, P_M, Core
 from .signals import G_SH, G_V1, G_V2, G_VD, NS_AGENT, S_SQ, S_Z
 from .state import MHAT, V, VC
@@ -80,6 +81,7 @@ class Params(NamedTuple):
     carry: Optional[CableLaw] = None             # cable controller (control/cable.py)
     external: Optional[External] = None          # force command from outside (envs/)
     dynamic: Optional[Dynamic] = None            # aerial manipulators on their dynamics (6.41)
+    rotors: Optional[Rotors] = None              # plant: rotors, mixer, motors (models/rotors.py)
 
     @property
     def n(self) -> int:
@@ -99,7 +101,7 @@ ATTITUDE_LOOPS = {
 @inline
 def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation, pd,
                 geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                external, dynamic):
+                external, dynamic, rotors):
     """State derivative ``dydt`` of the closed loop at (t, y) and, with ``log``, the signal
     row ``sig``; with ``control`` the controllers set ``u`` first, without it ``u`` is held.
 
@@ -118,7 +120,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
                           law, hooks, cable, carry, external)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
-                          arms, hooks, cable, dynamic)
+                          arms, hooks, cable, dynamic, rotors)
     plant.payload_rates(y, dydt, sig, core, rigid)
     rates = core.n * core.nu
     for j in range(core.n * core.nc):

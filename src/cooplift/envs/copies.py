@@ -63,7 +63,7 @@ def _same(a, b) -> bool:
 #: The records of system.Params the copies share, in integrate._copies's argument order (the
 #: disturbances are stacked per copy, the external command is the kernel's own).
 SHARED = ("core", "euler", "rotation", "pd", "geometric", "adaptive", "rigid", "law", "arms",
-          "cable", "carry", "dynamic")
+          "cable", "carry", "dynamic", "rotors")
 
 #: Fields of Core stacked per copy.
 STACKED = ("M_c", "agent", "refs")

@@ -28,12 +28,46 @@ the other models do); the layouts and the allocation matrix are built once, in n
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..jit import jit
 
 #: Saturation codes of :func:`mix`: the highest priority the mixer had to give up.
 SAT_NONE, SAT_YAW, SAT_ROLL_PITCH, SAT_THRUST = 0, 1, 2, 3
+
+
+class Rotors(NamedTuple):
+    """Every agent's rotor layer in the closed loop (plant.rotor_layer): one vehicle's rotors,
+    motors and drag coefficients (vehicles.Vehicle), its mixer, and where an agent's rotor
+    speeds are among its states (state.ROTOR_SPEEDS)."""
+
+    at: int                  # offset of the rotor speeds in an agent's plant states
+    arms: np.ndarray         # (4, 3) hubs from the centre of mass, body frame (m)
+    directions: np.ndarray   # (4,) +1 or -1
+    mixer: np.ndarray        # (4, 4) A^+ (mixer_matrix)
+    k_eta: float
+    k_m: float
+    k_d: float
+    k_z: float
+    k_flap: float
+    c_d: tuple               # (3,) frame drag
+    tau_m: float
+    omega_min: float
+    omega_max: float
+    aero: int                # 1: rotor drag, flapping and frame drag (body_wrench)
+
+    @classmethod
+    def of(cls, vehicle, aero: bool, at: int) -> "Rotors":
+        """The record of a vehicle (vehicles.Vehicle)."""
+        return cls(at=at, arms=np.ascontiguousarray(vehicle.arms),
+                   directions=np.ascontiguousarray(vehicle.directions),
+                   mixer=np.ascontiguousarray(vehicle.mixer()), k_eta=float(vehicle.k_eta),
+                   k_m=float(vehicle.k_m), k_d=float(vehicle.k_d), k_z=float(vehicle.k_z),
+                   k_flap=float(vehicle.k_flap), c_d=tuple(float(c) for c in vehicle.c_d),
+                   tau_m=float(vehicle.tau_m), omega_min=float(vehicle.omega_min),
+                   omega_max=float(vehicle.omega_max), aero=int(aero))
 
 
 def x_layout(arm):
