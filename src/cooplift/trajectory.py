@@ -44,6 +44,14 @@ class Trajectory:
     def ok(self) -> bool:
         return self.meta.get("status", {}).get("ok", True)
 
+    def saturated_samples(self) -> np.ndarray:
+        """Per agent, the number of logged rows at which its mixer saturated (signal
+        ``rotor_sat`` > 0, models/rotors.SAT_*); zeros without rotors."""
+        sat = self.signals.get("rotor_sat")
+        if sat is None:
+            return np.zeros(self.n_agents, dtype=int)
+        return (np.nan_to_num(sat) > 0).sum(axis=0)
+
     def summary(self) -> dict:
         """Final values, claims checked, status and timing (the content of summary.json)."""
         from .analysis import check_claims  # noqa: PLC0415 (analysis reads trajectories)
@@ -57,6 +65,9 @@ class Trajectory:
                 from .analysis import robustness_metrics  # noqa: PLC0415
                 extra["robustness"] = robustness_metrics(self)
             claims = check_claims(self)
+        if self.layout is not None and "rotor_speed" in self.layout.slices():
+            extra["rotors"] = {"saturated_samples": self.saturated_samples().tolist(),
+                               "samples": int(self.t.size)}
         return {**extra,
             "scenario": self.meta.get("scenario", {}).get("name", "unnamed"),
             "status": self.meta.get("status", {}),
