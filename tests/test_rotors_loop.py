@@ -59,8 +59,9 @@ def test_without_rotors_no_rotor_states_no_record():
 def test_rotors_start_at_the_mixers_command_and_realize_it(pd_loop):
     """At t = 0 the rotor speeds are the mixer's commands (assembly._start_rotors), and the
     rotors then give the commanded thrust and moment: A mix(T, M) = (T, M) below saturation,
-    to rounding."""
-    _, p, y0, layout = pd_loop
+    to rounding. Below saturation: the PD torques scaled down by L = 10 m (0.56 N m)."""
+    sc, _, _, layout = pd_loop
+    p, y0 = build(variant(sc, {"attitude.length": 10.0}))
     _, S = integrate.evaluate(0.0, y0, p)
     for i in range(p.n):
         assert _agent(S, i, "rotor_sat", 1)[0] == rot.SAT_NONE
@@ -98,19 +99,25 @@ def test_rotor_speeds_follow_the_first_order_lag(pd_loop):
 
 
 def test_425_rotors_converges_to_the_steady_state_of_425():
-    """The team on rotors with 5 ms motors (and the PD torques scaled by L = 10 m, the
-    scenario's) ends where thesis/4.2.5 ends, both at 60 s: estimates, velocities, angles,
-    deformations and thrusts to 2e-6 in their units, the contact forces within the claims'
-    0.01 N (4.9 mN measured: 2e-7 m of deformation on the 2.5e4 N/m contacts), its rotors at
-    the speeds that carry the thrust, unsaturated."""
-    plain = cl.simulate(load_scenario("thesis/4.2.5", {"simulation.t_final": 60.0}))
+    """The team on rotors with 5 ms motors ends where 4.2.5 on the same 1000 N/m contacts ends
+    (estimates, velocities, forces, angles, deformations, thrusts), and where thesis/4.2.5 on
+    its stiffer contacts ends but for the deformations; its rotors at the speeds that carry
+    the thrust, unsaturated at the end."""
+    thesis = cl.simulate(load_scenario("thesis/4.2.5"))
+    plain = cl.simulate(load_scenario("thesis/4.2.5", {"contact.stiffness": 1000.0}))
     rotors = cl.simulate(load_scenario("vehicles/4.2.5-rotors"))
-    assert plain.ok and rotors.ok
-    for name, tol in (("M_hat", 1e-6), ("v_c", 1e-5), ("f", 1e-2), ("euler", 2e-6),
-                      ("z", 1e-6), ("thrust", 1e-5)):
+    assert thesis.ok and plain.ok and rotors.ok
+    # at 30 s the rotors' run is 5e-6 kg, 4e-5 m/s, 2.6e-4 N, 2e-5 rad, 8e-5 N from the plain
+    # one (the saturated start delays it), 10 to 40 times inside the claims' tolerances
+    for name, tol in (("M_hat", 1e-5), ("v_c", 1e-4), ("v", 1e-4), ("f", 1e-3),
+                      ("euler", 1e-4), ("z", 1e-6), ("thrust", 1e-4)):
         err = np.abs(rotors[name][-1] - plain[name][-1]).max()
         assert err <= tol, (name, err)
-    assert rotors.saturated_samples().tolist() == [0, 0, 0]
+        if name != "z":
+            err = np.abs(rotors[name][-1] - thesis[name][-1]).max()
+            assert err <= tol, ("thesis", name, err)
+    sat = rotors["rotor_sat"] > 0
+    assert sat[:60].any() and not sat[rotors.t >= 1.0].any()   # the start only
     k_eta = vehicle("thesis").k_eta
     speeds = rotors["rotor_speed"][-1]
     np.testing.assert_allclose(k_eta * (speeds ** 2).sum(axis=1), rotors["thrust"][-1],
@@ -159,11 +166,10 @@ def _quat(y, layout, i):
 
 
 def test_the_mixer_saturates_and_it_is_counted(pd_loop):
-    """At 4.2.5's thesis gains (L = 0.1 m) the PD torques at t = 0 (56 N m) exceed the rotors'
+    """At 4.2.5's gains (L = 0.1 m) the PD torques at t = 0 (56 N m) exceed the rotors'
     authority: the mixer keeps the thrust and scales roll and pitch (SAT_ROLL_PITCH), and the
-    realized moment is on the commanded one's direction."""
-    sc, _, _, _ = pd_loop
-    p, y0 = build(variant(sc, {"attitude.length": 0.1}))
+    realized moment is on the commanded one's direction; the run counts the saturated rows."""
+    sc, p, y0, _ = pd_loop
     _, S = integrate.evaluate(0.0, y0, p)
     for i in range(p.n):
         assert _agent(S, i, "rotor_sat", 1)[0] == rot.SAT_ROLL_PITCH
@@ -171,6 +177,11 @@ def test_the_mixer_saturates_and_it_is_counted(pd_loop):
         assert got[0] == pytest.approx(cmd[0], rel=1e-12)
         a = got[1] / cmd[1]
         assert 0.0 < a < 0.05 and got[2] / cmd[2] == pytest.approx(a, rel=1e-9)
+    tr = cl.simulate(variant(sc, {"simulation.t_final": 1.0}))
+    counted = tr.saturated_samples()
+    assert np.array_equal(counted, (tr["rotor_sat"] > 0).sum(axis=0))
+    assert np.all(counted >= 20) and tr.summary()["rotors"]["saturated_samples"] == \
+        counted.tolist()
 
 
 BAD = [
