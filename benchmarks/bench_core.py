@@ -3,7 +3,9 @@ integrator (the scenario's own, RK4 at 1 and 2 ms, RK8 at 10 ms, adaptive Dorman
 with its error against a scipy DOP853 reference (rtol 1e-10) on the same right-hand side: in
 the final state, and in the contact forces over the whole run; and the cost of a whole
 `cl.simulate` against its kernel's. Prints tables; run with `python benchmarks/bench_core.py`
-(about 10 minutes; cold start is `benchmarks/bench_cold.py`)."""
+(about 10 minutes; cold start is `benchmarks/bench_cold.py`), or with scenario names to run
+those alone. The vehicles/ rows are the thesis scenarios on rotors with motor lag
+([agent.rotors], docs/vehicles.md), beside their plain runs."""
 
 from __future__ import annotations
 
@@ -20,8 +22,9 @@ from cooplift import integrate
 from cooplift.assembly import build
 from cooplift.trajectory import split_signals
 
-SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "thesis/3.2.3", "thesis/5.5.3-a", "thesis/6.4.2",
-             "cable/lift-off"]
+SCENARIOS = ["thesis/3.2.2", "thesis/4.2.5", "vehicles/4.2.5-rotors", "thesis/3.2.3",
+             "thesis/5.5.3-a", "vehicles/5.5.3-a-rotors", "vehicles/crazyflie-three",
+             "thesis/6.4.2", "cable/lift-off"]
 simulate_module = importlib.import_module("cooplift.simulate")   # the module, not cl.simulate
 
 
@@ -46,9 +49,9 @@ def deviation(p, y, y_ref, t) -> float:
     # for the kinematic-level aerial manipulators of 6.4.2
 
 
-def main():
+def main(names=SCENARIOS):
     rows, api = [], []
-    for name in SCENARIOS:
+    for name in names:
         sc = cl.load_scenario(name)
         p, y0 = build(sc)
         sim = sc.simulation
@@ -117,4 +120,4 @@ def am_dynamics_us(n=20000) -> float:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:] or SCENARIOS)
