@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import cooplift as cl
+from cooplift import disturbances as dist
 from cooplift import integrate
 from cooplift.assembly import build, state_layout
 from cooplift.geometry import quat_to_R
@@ -196,6 +197,7 @@ BAD = [
                                         "8.021 N, not above the 12.26 N"),
     ({"attitude.loop": "ideal"}, "agent.rotors: attitude.loop = 'ideal' commands no moments"),
     ({"agent.rotors.vehicle": "hummingbird"}, "agent.rotors.vehicle: Input should be"),
+    ({"agent.rotors.aero": True, "wind": {"drag": 0.05}}, "wind.drag: with agent.rotors.aero"),
 ]
 
 
@@ -205,6 +207,16 @@ def test_bad_rotor_input_is_one_line_naming_the_field(change, message):
         load_scenario("vehicles/4.2.5-rotors", change)
     text = str(e.value)
     assert "\n" not in text and message in text, text
+
+
+def test_aero_replaces_the_agents_quadratic_drag():
+    """With the rotors' aerodynamics the wind's default agent drag (0.03 N s^2/m^2) is off:
+    the rotor and frame drag are the drag; the payload's stays."""
+    sc = load_scenario("vehicles/4.2.5-rotors", {"agent.rotors.aero": True,
+                                                 "wind": {"mean": WIND}})
+    p, _ = build(sc)
+    rows = [dist.agent_row(p.hooks, i, dist.A_DRAG) for i in range(p.n + 1)]
+    assert rows[:p.n] == [0.0] * p.n and rows[p.n] == sc.wind.payload_drag > 0.0
 
 
 def test_overrides_reach_the_record():

@@ -236,8 +236,9 @@ def _hooks(sc: Scenario):
     n, sim = sc.n, sc.simulation
     parts = {}
     rows = np.tile(dist.NO_FAULT, (n + 1, 1))
-    if w is not None:
-        rows[:, dist.A_DRAG] = [w.drag] * n + [w.payload_drag]
+    if w is not None:   # with the rotors' aerodynamics, theirs is the agents' drag
+        aero = sc.agent.rotors is not None and sc.agent.rotors.aero
+        rows[:, dist.A_DRAG] = [0.0 if aero else w.drag] * n + [w.payload_drag]
         parts["wind_mean"] = w.mean
         if w.gust is not None:
             parts["gust"] = [w.gust.start, w.gust.duration, *w.gust.amplitude]

@@ -998,6 +998,10 @@ class Scenario(_Model):
         if self.attitude.loop == "ideal":
             raise ValueError("agent.rotors: attitude.loop = 'ideal' commands no moments to mix; "
                              "use 'pd' or 'geometric'")
+        w = self.wind
+        if self.agent.rotors.aero and w is not None and "drag" in w.model_fields_set and w.drag:
+            raise ValueError("wind.drag: with agent.rotors.aero the rotor and frame drag are "
+                             "the agents' drag (in the wind); remove wind.drag")
         v, g = self.agent.rotors.vehicle_set(), self.simulation.gravity
         most = v.n_rotors * v.k_eta * v.omega_max ** 2
         for i, a in enumerate(self.agents):
