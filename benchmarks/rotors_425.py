@@ -88,7 +88,7 @@ def figure(runs, path):
 
 
 def main(out=Path(__file__).resolve().parents[1] / "docs" / "img" / "rotors-425.png"):
-    same = {"contact.stiffness": 1000.0, "simulation.method": "rk4", "simulation.dt": 0.001}
+    same = {"contact.stiffness": 1000.0, "simulation.method": "dopri5"}
     stiff = {"contact.stiffness": 2.5e4}
     runs = {"thesis/4.2.5 (2.5e4 N/m, no rotors)": run("thesis/4.2.5"),
             "4.2.5 on 1000 N/m, no rotors": run("thesis/4.2.5", **same),
@@ -102,6 +102,14 @@ def main(out=Path(__file__).resolve().parents[1] / "docs" / "img" / "rotors-425.
     print(f"figure: {out}")
     for horizon in (30.0, 60.0):
         sweep(horizon)
+    print("near the threshold the saturated start decides, and the integrator's error moves it:")
+    integrators = {"dopri5 rtol 1e-8": {}, "dopri5 rtol 1e-10": {"simulation.rtol": 1e-10,
+                                                               "simulation.atol": 1e-12},
+                   "rk4 1 ms": {"simulation.method": "rk4", "simulation.dt": 0.001}}
+    for label, how in integrators.items():
+        got = {tau: converged(run(ROTORS, **how, **{"agent.rotors.tau_m": tau}))
+               for tau in (0.010, 0.012, 0.013, 0.014, 0.016, 0.017, 0.018)}
+        print(f"  {label}: converged at tau_m = {got}")
 
 
 def sweep(horizon):
