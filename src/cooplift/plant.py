@@ -230,8 +230,8 @@ def agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid
     F_i = eta T_i R_i e3 (2.9) (eta: the fraction of thrust left after a thrust-loss fault),
     and the attitude: Euler angles (2.14) under the torques plus the felt contact torque
     (5.14), or R_i' = R_i hat(Omega_i), J Omega_i' = M_i - Omega_i x J Omega_i (2.25), (2.27);
-    with the attitude following the command at once, u_i is the rotor force itself. Aerial
-    With ``rotors`` u_i is the thrust and moment the rotors are commanded (rotor_layer): the
+    with the attitude following the command at once, u_i is the rotor force itself. With
+    ``rotors`` u_i is the thrust and moment the rotors are commanded (rotor_layer): the
     rotors' force drives (2.8) and their body moment stands for tau in (2.14) (its
     small-angle reading) or is M_i of (2.27). Aerial
     manipulators at the kinematic level: q_i' = u_i; on their full dynamics (``dynamic``):
