@@ -14,7 +14,8 @@ from cooplift.analysis import check_claims
 from cooplift.assembly import params
 from cooplift.params import P_J, P_K, P_KD, P_KP
 from cooplift.schema import ScenarioError
-from cooplift.sensor_loop import body_rates, euler_rates
+from cooplift.geometry import euler_body_rates
+from cooplift.sensor_loop import euler_rates
 
 SAMPLED = {"simulation.method": "rk4", "simulation.dt": 0.002, "control.rate": 500.0}
 SCENARIO = "vehicles/4.2.5-sensors"
@@ -138,7 +139,7 @@ def test_euler_and_body_rates_are_inverse():
     rng = np.random.default_rng(0)
     for _ in range(20):
         Phi, w = rng.uniform(-1.0, 1.0, 3), rng.normal(size=3)
-        assert np.allclose(body_rates(Phi, euler_rates(Phi, w)), w, rtol=0, atol=1e-12)
+        assert np.allclose(euler_body_rates(Phi, euler_rates(Phi, w)), w, rtol=0, atol=1e-12)
 
 
 def test_4_2_5_on_realistic_sensors_converges():

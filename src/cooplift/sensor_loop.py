@@ -32,23 +32,15 @@ from __future__ import annotations
 import numpy as np
 
 from . import integrate
-from .geometry import R_to_euler, euler_rot
+from .geometry import R_to_euler, euler_body_rates, euler_rot
 from .sensing import M_EUL, M_EUL1, M_F, M_OM, M_R, M_V, M_X, NM
 from .sensors import ForceSensor, Imu, ImuParams, Mocap
 from .signals import AGENT_OFFSET, NS_AGENT
 from .state import ATT, V, X
 
 
-def body_rates(Phi, Phi_dot):
-    """Body rates Omega = W(Phi) Phi' of ZYX Euler angles and their rates (2.12)."""
-    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
-    st, ct = np.sin(Phi[1]), np.cos(Phi[1])
-    p, q, r = Phi_dot
-    return np.array([p - r * st, q * cf + r * sf * ct, -q * sf + r * cf * ct])
-
-
 def euler_rates(Phi, Omega):
-    """Euler-angle rates Phi' = W(Phi)^-1 Omega, the inverse of :func:`body_rates`."""
+    """Euler-angle rates Phi' = W(Phi)^-1 Omega, the inverse of geometry.euler_body_rates."""
     sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
     tt, ct = np.tan(Phi[1]), np.cos(Phi[1])
     p, q, r = Omega
@@ -95,7 +87,8 @@ class Suite:
         x, v = y[b + X:b + X + 3], y[b + V:b + V + 3]
         if self.model == "euler":
             Phi, Phi_dot = y[b + ATT:b + ATT + 3], y[b + ATT + 3:b + ATT + 6]
-            return x, v, np.array(euler_rot(Phi)), body_rates(Phi, Phi_dot), Phi, Phi_dot
+            return (x, v, np.array(euler_rot(Phi)), np.array(euler_body_rates(Phi, Phi_dot)), Phi,
+                    Phi_dot)
         if self.model == "rotation":
             return (x, v, y[b + ATT:b + ATT + 9].reshape(3, 3), y[b + ATT + 9:b + ATT + 12],
                     None, None)
