@@ -54,7 +54,7 @@ def test_without_rotors_no_rotor_states_no_record():
     sc = load_scenario("thesis/4.2.5")
     p, _ = build(sc)
     assert p.rotors is None and "rotor_speed" not in state_layout(sc).slices()
-    assert p._fields[-2:] == ("dynamic", "rotors")
+    assert p._fields[-3:] == ("dynamic", "rotors", "sensed")   # the sensors after the rotors
 
 
 def test_rotors_start_at_the_mixers_command_and_realize_it(pd_loop):
