@@ -28,16 +28,18 @@ import numpy as np
 from .jit import inline, jit
 
 from . import disturbances as dist
+from .signals import offsets
 from .vec3 import get3
 
 LAMBDA_0, LAMBDA_1 = 1.1, 1.5
 FRATE_EXACT, FRATE_LEVANT = 0, 1
 
-#: Columns of one agent's row of :class:`Sensed`: position (m), velocity (m/s), ZYX Euler
-#: angles (rad) and their rates (rad/s) for the PD loop, R (rows, body to inertial) and the
-#: body rates Omega (rad/s) for the geometric loop, contact force (N).
-M_X, M_V, M_EUL, M_EUL1, M_R, M_OM, M_F = 0, 3, 6, 9, 12, 21, 24
-NM = 27
+#: One agent's row of :class:`Sensed`: position (m), velocity (m/s), ZYX Euler angles (rad)
+#: and their rates (rad/s) for the PD loop, R (rows, body to inertial) and the body rates
+#: Omega (rad/s) for the geometric loop, contact force (N); the columns ``M_*`` derived.
+MEASURED = (("x", 3), ("v", 3), ("Phi", 3), ("Phi_rate", 3), ("R", 9), ("Omega", 3), ("f", 3))
+_AT, NM = offsets(MEASURED)
+M_X, M_V, M_EUL, M_EUL1, M_R, M_OM, M_F = (_AT[name] for name, _ in MEASURED)
 
 
 class Sensed(NamedTuple):

@@ -2,7 +2,7 @@
 (settling time, peak contact-force error, largest tilt, saturated samples), the figure
 docs/img/rotors-425.png, and the motor time constant tau_m at which convergence stops (a
 sweep, then bisection). Numbers for docs/vehicles.md; run with
-`PYTHONPATH=src python benchmarks/rotors_425.py` (about a minute warm)."""
+`PYTHONPATH=src python tools/rotors_425.py` (about a minute warm)."""
 
 from __future__ import annotations
 
