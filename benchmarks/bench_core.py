@@ -105,11 +105,15 @@ def main(names=SCENARIOS):
           "loop (benchmarks/bench_manipulator.py has the parts)")
     print()
     print("vehicles/4.2.5-sensors (500 Hz loop, RK4 at 2 ms; sensors sampled in Python once "
-          "per control period, sensor_loop.py): real-time factor of a whole cl.simulate")
+          "per control period, sensor_loop.py): real-time factor of a whole cl.simulate; "
+          "with rotors: the thesis vehicle's, on 1000 N/m contacts as vehicles/4.2.5-rotors")
+    rotors = {"agent.rotors": {"vehicle": "thesis"}, "contact.stiffness": 1000.0}
     for label, overrides in (("no sensors", {"sensors": None}), ("ideal sensors",
-                             {"sensors": {"seed": 1}}), ("IMU + mocap + force", {})):
+                             {"sensors": {"seed": 1}}), ("IMU + mocap + force", {}),
+                             ("rotors, no sensors", {"sensors": None, **rotors}),
+                             ("rotors + IMU + mocap + force", rotors)):
         sc = cl.load_scenario("vehicles/4.2.5-sensors", overrides)
-        print(f"{label:20s} {sc.simulation.t_final / best(lambda: cl.simulate(sc), 3):8.1f} x")
+        print(f"{label:30s} {sc.simulation.t_final / best(lambda: cl.simulate(sc), 3):8.1f} x")
 
 
 def am_dynamics_us(n=20000) -> float:
