@@ -8,6 +8,7 @@ import pytest
 import cooplift as cl
 from cooplift.models import arm_dynamics as ad
 from cooplift.models import manipulator as am
+from cooplift.loading import read_document
 from cooplift.schema import ScenarioError
 
 from _support import claims_not_holding
@@ -153,3 +154,12 @@ def test_bad_dynamic_input_gets_one_line_naming_the_field(override, message):
     with pytest.raises(ScenarioError, match=message) as e:
         cl.load_scenario("examples/6.4.2-dynamic", override)
     assert "\n" not in str(e.value)
+
+
+def test_a_manipulator_without_its_initial_configuration_is_refused_by_name():
+    """The dynamic level's start checks read q0: an agent without one is the q0 check's
+    one line, not a traceback (found by tests/test_fuzz.py's sample)."""
+    doc, _ = read_document("examples/6.4.2-dynamic")
+    del doc["agents"][0]["q0"]
+    with pytest.raises(ScenarioError, match=r"agents.0.q0: required for aerial manipulators"):
+        cl.from_dict(doc, "s.toml")

@@ -999,6 +999,8 @@ class Scenario(_Model):
                              f"{d.rotor_thrust_limit:g} N is below the {need:.4g} N hover needs "
                              "(arm and payload share)")
         for i, a in enumerate(self.agents):
+            if a.q0 is None:   # refused below, by the check that names it
+                continue
             q = arm.q0(a)
             for j, (lo, hi) in enumerate(d.joint_limits):
                 if not lo <= q[6 + j] <= hi:
