@@ -1,7 +1,7 @@
 """Loading scenarios: built-in names and TOML files, ``extends`` chains, overrides by path.
 
 Everything here works on documents (dicts) until :func:`from_dict` validates one with the
-schema (schema.py); errors name the file and the field on one line (:class:`ScenarioError`).
+schema (schema/); errors name the file and the field on one line (:class:`ScenarioError`).
 """
 
 from __future__ import annotations
