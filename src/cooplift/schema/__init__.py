@@ -99,7 +99,7 @@ class Scenario(_Model):
         cable: a payload whose attachment points cannot balance its weight's moment with
         pulling cables (the centre of mass outside them, seen from above), or collinear ones,
         is refused."""
-        from .cable_statics import hover_forces  # noqa: PLC0415
+        from ..cable_statics import hover_forces  # noqa: PLC0415
 
         r = np.array([a.attachment for a in self.agents], dtype=float)
         rigid = self.payload.kind == "rigid"
@@ -157,7 +157,7 @@ class Scenario(_Model):
                     raise ValueError(f"{where}.kind: link_drop needs control.law = 'consensus'")
                 if max(i, j) > n or i == j:
                     raise ValueError(f"{where}.link: must be two different agents in 1..{n}")
-                from .graph import laplacian, link_dropped  # noqa: PLC0415
+                from ..graph import laplacian, link_dropped  # noqa: PLC0415
                 try:
                     link_dropped(laplacian(self.control.estimation.graph, n), i, j)
                 except ValueError as e:
@@ -172,7 +172,7 @@ class Scenario(_Model):
         """Joint limits that hold q_i(0), and actuators that can hold the team at hover: the
         joint torques of G(q) + J_a^T f (6.41) at q_i(0) with the base level and f the
         payload's weight share, and the rotors' total against the weight."""
-        from .models import arm_dynamics  # noqa: PLC0415 (compiled; only for this check)
+        from ..models import arm_dynamics  # noqa: PLC0415 (compiled; only for this check)
 
         d, arm, g = self.manipulator.dynamic, self.manipulator, self.simulation.gravity
         P = arm.params(g).to_array()
@@ -324,7 +324,7 @@ class Scenario(_Model):
             raise ValueError(f"{findings[0]} (control.allow_unbalanced_setpoints = true runs "
                              "it anyway, to study what happens)")
         if self.control.estimation.graph is not None:
-            from .graph import laplacian  # noqa: PLC0415 (graph imports this module's types)
+            from ..graph import laplacian  # noqa: PLC0415 (graph imports this module's types)
             try:
                 laplacian(self.control.estimation.graph, n)
             except ValueError as e:
@@ -459,7 +459,7 @@ class Scenario(_Model):
 def warnings_of(sc: Scenario) -> list[str]:
     """Warnings about a valid scenario: setpoints let through by allow_unbalanced_setpoints,
     a link drop that disconnects the consensus graph."""
-    from .graph import is_connected, laplacian, link_dropped  # noqa: PLC0415
+    from ..graph import is_connected, laplacian, link_dropped  # noqa: PLC0415
 
     out = sc.setpoint_findings() if sc.control.allow_unbalanced_setpoints else []
     out += cable_findings(sc)
