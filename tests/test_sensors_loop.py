@@ -14,8 +14,7 @@ from cooplift.analysis import check_claims
 from cooplift.assembly import params
 from cooplift.params import P_J, P_K, P_KD, P_KP
 from cooplift.schema import ScenarioError
-from cooplift.geometry import euler_body_rates
-from cooplift.sensor_loop import euler_rates
+from cooplift.geometry import euler_body_rates, euler_rates
 
 SAMPLED = {"simulation.method": "rk4", "simulation.dt": 0.002, "control.rate": 500.0}
 SCENARIO = "vehicles/4.2.5-sensors"

@@ -63,6 +63,15 @@ def euler_body_rates(Phi, Phi_dot):
             Phi_dot[2] * cf * ct - Phi_dot[1] * sf)
 
 
+def euler_rates(Phi, Omega):
+    """Euler-angle rates Phi' = W(Phi)^-1 Omega, the inverse of :func:`euler_body_rates` (2.11)
+    (numpy; the sensors' conversion of a gyroscope's body rates)."""
+    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
+    tt, ct = np.tan(Phi[1]), np.cos(Phi[1])
+    p, q, r = Omega
+    return np.array([p + (q * sf + r * cf) * tt, q * cf - r * sf, (q * sf + r * cf) / ct])
+
+
 @jit
 def rotate_zyx(Phi, v):
     """R(Phi) v (2.11) by the three elementary rotations, Rx(phi), then Ry(theta), then

@@ -76,6 +76,7 @@ def outputs(t, y, sig, log, core, euler, rotation, rigid, arms, hooks, cable):
     w = ZERO
     if hooks is not None:
         w = dist.wind(t, hooks, n)
+        put3(sig, tb + G_WIND, w)   # the rotor layer's airspeed reads it (rotor_layer)
     fs0 = fs1 = fs2 = 0.0
     for i in range(n):
         b, o = i * core.na, i * NS_AGENT
@@ -190,7 +191,7 @@ def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
     w = ZERO
     eta = 1.0
     if hooks is not None:
-        w = dist.wind(t, hooks, core.n)
+        w = get3(sig, core.n * NS_AGENT + G_WIND)   # outputs' wind at t
         eta = dist.thrust_factor(t, hooks, i)
     v_b = v3.mtv(R, v3.sub(get3(y, b + V), w))
     F_b, M_b = body_wrench(y, w0, rotors.arms, rotors.directions, rotors.k_eta, rotors.k_m,

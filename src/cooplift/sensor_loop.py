@@ -32,19 +32,11 @@ from __future__ import annotations
 import numpy as np
 
 from . import integrate
-from .geometry import R_to_euler, euler_body_rates, euler_rot
+from .geometry import R_to_euler, euler_body_rates, euler_rates, euler_rot
 from .sensing import M_EUL, M_EUL1, M_F, M_OM, M_R, M_V, M_X, NM
 from .sensors import ForceSensor, Imu, ImuParams, Mocap
 from .signals import AGENT_OFFSET, NS_AGENT
 from .state import ATT, V, X
-
-
-def euler_rates(Phi, Omega):
-    """Euler-angle rates Phi' = W(Phi)^-1 Omega, the inverse of geometry.euler_body_rates."""
-    sf, cf = np.sin(Phi[0]), np.cos(Phi[0])
-    tt, ct = np.tan(Phi[1]), np.cos(Phi[1])
-    p, q, r = Omega
-    return np.array([p + (q * sf + r * cf) * tt, q * cf - r * sf, (q * sf + r * cf) / ct])
 
 
 class Suite:
