@@ -19,6 +19,18 @@ def test_an_exception_leaves_neither_the_file_nor_a_partial(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def test_a_writer_whose_cleanup_fails_on_ctrl_c_still_reports_the_interrupt(tmp_path):
+    """np.savez interrupted mid-member: zipfile's close raises ValueError while handling the
+    KeyboardInterrupt; the interrupt is what comes out (the CLI's exit 130), and no file."""
+    with pytest.raises(KeyboardInterrupt), atomic_path(tmp_path / "trajectory.npz") as tmp:
+        tmp.write_text("half")
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ValueError("Can't close the ZIP file while there is an open writing handle")
+    assert not list(tmp_path.iterdir())
+
+
 def test_remove_partial_removes_what_a_killed_writer_left_and_nothing_else(tmp_path):
     """What cooplift reproduce's Ctrl-C cleanup does for the workers it stops."""
     run = tmp_path / "3.2.2"

@@ -18,8 +18,25 @@ def atomic_path(path):
     try:
         yield tmp
         os.replace(tmp, path)
+    except Exception as e:
+        # A writer's own cleanup can fail on a Ctrl-C and raise in its place (zipfile, closing
+        # the member np.savez was writing, raises ValueError): report the Ctrl-C, which the
+        # CLI answers with exit 130.
+        interrupt = _interrupt_behind(e)
+        if interrupt is not None:
+            raise interrupt from e
+        raise
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _interrupt_behind(e: BaseException):
+    """The KeyboardInterrupt that ``e`` was raised while handling, if any."""
+    while e is not None:
+        if isinstance(e, KeyboardInterrupt):
+            return e
+        e = e.__context__
+    return None
 
 
 def remove_partial(directory) -> None:
