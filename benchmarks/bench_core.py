@@ -104,15 +104,16 @@ def main(names=SCENARIOS):
     print(f"one am_dynamics call (6.41), 8 coordinates: {am_dynamics_us():.2f} us in a compiled "
           "loop (benchmarks/bench_manipulator.py has the parts)")
     print()
-    print("vehicles/4.2.5-sensors (500 Hz loop, RK4 at 2 ms; sensors sampled in Python once "
-          "per control period, sensor_loop.py): real-time factor of a whole cl.simulate; "
-          "with rotors: the thesis vehicle's, on 1000 N/m contacts as vehicles/4.2.5-rotors")
-    rotors = {"agent.rotors": {"vehicle": "thesis"}, "contact.stiffness": 1000.0}
-    for label, overrides in (("no sensors", {"sensors": None}), ("ideal sensors",
-                             {"sensors": {"seed": 1}}), ("IMU + mocap + force", {}),
-                             ("rotors, no sensors", {"sensors": None, **rotors}),
-                             ("rotors + IMU + mocap + force", rotors)):
-        sc = cl.load_scenario("vehicles/4.2.5-sensors", overrides)
+    print("the 500 Hz sampled loop, sensors sampled in Python once per control period "
+          "(sensor_loop.py): real-time factor of a whole cl.simulate; vehicles/4.2.5-sensors "
+          "(RK4 at 2 ms), and with rotors vehicles/4.2.5-rotors-sensors (RK4 at 1 ms)")
+    for name, label, overrides in (
+            ("vehicles/4.2.5-sensors", "no sensors", {"sensors": None}),
+            ("vehicles/4.2.5-sensors", "ideal sensors", {"sensors": {"seed": 1}}),
+            ("vehicles/4.2.5-sensors", "IMU + mocap + force", {}),
+            ("vehicles/4.2.5-rotors-sensors", "rotors, no sensors", {"sensors": None}),
+            ("vehicles/4.2.5-rotors-sensors", "rotors + IMU + mocap + force", {})):
+        sc = cl.load_scenario(name, overrides)
         print(f"{label:30s} {sc.simulation.t_final / best(lambda: cl.simulate(sc), 3):8.1f} x")
 
 

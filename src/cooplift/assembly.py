@@ -85,7 +85,8 @@ def params(sc: Scenario) -> Params:
 def _rotors(sc: Scenario, layout: Layout) -> Rotors:
     """The vehicle set's rotors (schema.Rotors), the rotor speeds after the agent's states."""
     r = sc.agent.rotors
-    return Rotors.of(r.vehicle_set(), r.aero, at=layout.slices()["rotor_speed"][1])
+    return Rotors.of(r.vehicle_set(), r.aero, at=layout.slices()["rotor_speed"][1],
+                     speeds_feedforward=r.feedforward == "speeds")
 
 
 def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:

@@ -174,6 +174,25 @@ def rotor_force(t, i, T, sig, euler, hooks):
 
 
 @inline
+def delivered_thrust(y, i, core, rotors, T):
+    """The collective thrust of agent i that the loops' feed-forward takes: the commanded T,
+    or with ``[agent.rotors] feedforward = "speeds"`` k_eta sum_j omega_j^2 of the rotor
+    speeds (what speed-reporting ESCs tell the controller). The commanded T overstates the
+    thrust wherever the motors lag a noisy command: the mean of omega^2 falls short of the
+    commanded omega_c^2 by var(omega_c) - var(omega) (docs/vehicles.md, "The feed-forward on
+    rotors")."""
+    if rotors is None:
+        return T
+    if rotors.speeds_feedforward == 0:
+        return T
+    w0 = i * core.na + rotors.at
+    s = 0.0
+    for j in range(rotors.arms.shape[0]):
+        s += y[w0 + j] * y[w0 + j]
+    return rotors.k_eta * s
+
+
+@inline
 def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
     """Agent i on its rotors (models/rotors.py) under its command u_i = [T, M]: the mixer's
     rotor-speed commands for (T, M) (rotors.mix, its saturation policy), the motors' lag

@@ -120,7 +120,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
     for i in range(core.n):
         if control and arms is None:
             agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid,
-                          law, hooks, cable, carry, external, sensed)
+                          law, hooks, cable, carry, external, rotors, sensed)
         plant.agent_rates(t, i, y, u, dydt, sig, status, log, core, euler, rotation, rigid,
                           arms, hooks, cable, dynamic, rotors)
     plant.payload_rates(y, dydt, sig, core, rigid)
@@ -135,7 +135,7 @@ def closed_loop(t, y, u, dydt, sig, status, log, control, core, euler, rotation,
 
 @inline
 def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, rigid, law,
-                  hooks, cable, carry, external, sensed):
+                  hooks, cable, carry, external, rotors, sensed):
     """Agent i's controller: its force law (or a command from outside), then its attitude
     loop, into u_i."""
     if carry is not None:   # the cable controller runs with the ideal attitude (schema)
@@ -149,12 +149,12 @@ def agent_control(t, i, y, u, sig, status, log, core, pd, geometric, adaptive, r
     if geometric is not None:   # limits its thrust itself
         lift, lift1 = laws.lift(i, y, sig, core, adaptive)
         geometric_agent(t, i, y, u, sig, status, log, core, geometric, adaptive, law, hooks, F,
-                        f_d, f_d1, lift, lift1, sensed)
+                        f_d, f_d1, lift, lift1, rotors, sensed)
         return
     F_lim, _, sat = laws.limited(F, F, hooks)
     if pd is not None:
         pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F_lim, F, f_d, f_d1, sat,
-                 external, sensed)
+                 external, rotors, sensed)
     else:
         ideal_agent(t, i, y, u, sig, log, core, law, hooks, F_lim, f_d, f_d1, sat, sensed)
 

@@ -14,7 +14,7 @@ from .. import vec3 as v3
 from ..geometry import euler_rot
 from ..jit import inline, jit
 from ..params import P_CPSI, P_GAMMA, P_J, P_K, P_KD, P_KP, P_PSI, P_RHO, P_SPSI
-from ..plant import acceleration, rotor_force
+from ..plant import acceleration, delivered_thrust, rotor_force
 from ..signals import G_VD, NS_AGENT, S_EUL, S_R
 from ..state import ATT
 from ..status import FZ_NONPOSITIVE, fail
@@ -75,7 +75,7 @@ def pd_torque(form, Phi, Phi_dot, Phi_des, Phi_des_dot, J, K, Kp, Kd, L):
 
 @inline
 def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, f_d1, sat,
-             external, sensed):
+             external, rotors, sensed):
     """Agent i under the PD loop: thrust and desired angles of the command F (3.4)-(3.8),
     their exact rates from F' = -Gamma (x'' - v^d') + f^d' with x'' of the agent's model
     (independent reimplementations found that a filtered or zero one destabilizes the stiff
@@ -94,12 +94,13 @@ def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, 
     Phi, Phi_dot = get3(y, b + ATT), get3(y, b + ATT + 3)   # the truth, for the logs
     Phi_m = sense.reading(sensed, i, sense.M_EUL, Phi)
     Phi_dot_m = sense.reading(sensed, i, sense.M_EUL1, Phi_dot)
+    T_now = delivered_thrust(y, i, core, rotors, T)
     if sensed is not None:   # along the measured thrust axis, formed as plant.rotor_force
         b3 = v3.col(euler_rot(Phi_m), 2)
-        F_rotor = (T * b3[0], T * b3[1], T * np.cos(Phi_m[0]) * np.cos(Phi_m[1]))
+        F_rotor = (T_now * b3[0], T_now * b3[1], T_now * np.cos(Phi_m[0]) * np.cos(Phi_m[1]))
         a = feedforward_acceleration(t, i, F_rotor, sig, core, hooks, sensed)
     else:
-        a = acceleration(t, i, rotor_force(t, i, T, sig, pd, hooks), sig, core, hooks)
+        a = acceleration(t, i, rotor_force(t, i, T_now, sig, pd, hooks), sig, core, hooks)
     v_d1 = get3(sig, tb + G_VD + 3)
     Gamma = mat3(A, i, P_GAMMA)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, core.g)

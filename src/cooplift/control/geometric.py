@@ -41,6 +41,7 @@ from cooplift.control.force import commanded_force, consensus, mass_estimate_rat
 from cooplift.control.laws import feedforward_acceleration, log_command
 from cooplift.geometry import R_to_euler
 from cooplift.jit import inline, jit
+from cooplift.plant import delivered_thrust
 from cooplift.models import contact
 from cooplift.params import P_CB, P_CP, P_CRATIO, P_GAIN, P_GAMMA, P_J, P_M
 from cooplift.signals import (G_SH, G_VD, NS_AGENT, S_FRE, S_MH1, S_OMD, S_RD1, S_RD2, S_SQ,
@@ -284,7 +285,7 @@ def force_derivatives(Gamma, m, g, x_dot, x_ddot, x_dddot, v_d, v_d_dot, v_d_ddo
 
 @inline
 def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hooks, F, f_d,
-                    f_d1, lift, lift1, sensed):
+                    f_d1, lift, lift1, rotors, sensed):
     """Agent i under the geometric SE(3) loop: thrust, exact F' and F'' from the model (the
     jerk contains the contact-force rate f' = Hess P(z) (x_i' - x_c')), desired attitude,
     moment (2.28); into u_i = [T, M].
@@ -292,7 +293,9 @@ def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hoo
     Beyond the thesis: the rotors deliver at most ``max_thrust`` (the thrust is clipped, with
     a zero rate while clipped) and the fraction ``eta`` of it after a thrust-loss fault; the
     desired attitude still follows the command F. With sensors (``sensed``) the loop sees
-    the measured R, Omega and contact force (in its feed-forward acceleration).
+    the measured R, Omega and contact force (in its feed-forward acceleration). On ``rotors``
+    the feed-forward acceleration takes the thrust the rotor speeds give
+    (plant.delivered_thrust), not the command.
     """
     A, b, o, k, tb = core.agent, i * core.na, i * NS_AGENT, i * core.nu, core.n * NS_AGENT
     g, m = core.g, A[i, P_M]
@@ -307,7 +310,7 @@ def geometric_agent(t, i, y, u, sig, status, log, core, loop, adaptive, law, hoo
         T_max, eta = hooks[dist.D_LIMITS], dist.thrust_factor(t, hooks, i)
     capped = T > T_max
     T_cmd = T_max if capped else T
-    T = eta * T_cmd
+    T = eta * delivered_thrust(y, i, core, rotors, T_cmd)   # the thrust acting now
     b3 = v3.col(R, 2)
     a = feedforward_acceleration(t, i, v3.scale(T, b3), sig, core, hooks, sensed)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, g)

@@ -57,9 +57,10 @@ class Rotors(NamedTuple):
     omega_min: float
     omega_max: float
     aero: int                # 1: rotor drag, flapping and frame drag (body_wrench)
+    speeds_feedforward: int  # 1: the loops' feed-forward takes the speeds' thrust
 
     @classmethod
-    def of(cls, vehicle, aero: bool, at: int) -> "Rotors":
+    def of(cls, vehicle, aero: bool, at: int, speeds_feedforward: bool = False) -> "Rotors":
         """The record of a vehicle (vehicles.Vehicle)."""
         return cls(at=at, arms=np.ascontiguousarray(vehicle.arms),
                    directions=np.ascontiguousarray(vehicle.directions),
@@ -67,7 +68,8 @@ class Rotors(NamedTuple):
                    k_m=float(vehicle.k_m), k_d=float(vehicle.k_d), k_z=float(vehicle.k_z),
                    k_flap=float(vehicle.k_flap), c_d=tuple(float(c) for c in vehicle.c_d),
                    tau_m=float(vehicle.tau_m), omega_min=float(vehicle.omega_min),
-                   omega_max=float(vehicle.omega_max), aero=int(aero))
+                   omega_max=float(vehicle.omega_max), aero=int(aero),
+                   speeds_feedforward=int(speeds_feedforward))
 
 
 def x_layout(arm):

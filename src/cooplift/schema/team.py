@@ -120,6 +120,10 @@ class Rotors(_Model):
     omega_min: Optional[float] = None   # rotor speed limits (rad/s)
     omega_max: Optional[float] = None
     aero: bool = False
+    # the thrust in the attitude loops' exact feed-forward acceleration: the commanded one, or
+    # the one the rotor speeds give (read from speed-reporting ESCs), which stays right when
+    # the motors lag a noisy command (docs/vehicles.md, "The feed-forward on rotors")
+    feedforward: Literal["command", "speeds"] = "command"
 
     @model_validator(mode="after")
     def _valid(self):
