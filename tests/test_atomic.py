@@ -1,8 +1,12 @@
 """Files renamed into place when complete (cooplift.atomic)."""
 
+import os
+import signal
+import time
+
 import pytest
 
-from cooplift.atomic import atomic_path, remove_partial
+from cooplift.atomic import atomic_path, interrupt_deferred, remove_partial
 
 
 def test_a_complete_write_is_renamed_into_place(tmp_path):
@@ -39,3 +43,19 @@ def test_remove_partial_removes_what_a_killed_writer_left_and_nothing_else(tmp_p
         (run / name).write_text("")
     remove_partial(tmp_path)
     assert sorted(p.name for p in run.iterdir()) == ["fig-3.2.png", "summary.json"]
+
+
+def test_a_ctrl_c_inside_interrupt_deferred_waits_for_the_block_then_interrupts(tmp_path):
+    """The Ctrl-C arrives mid-block: the block runs to its end (here: the write completes and
+    is renamed into place), then KeyboardInterrupt is raised and the handler is restored."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    path = tmp_path / "a.txt"
+    try:
+        with pytest.raises(KeyboardInterrupt), interrupt_deferred(), atomic_path(path) as tmp:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)   # Python runs the handler at the next bytecode: now deferred
+            tmp.write_text("complete")
+        assert path.read_text() == "complete"
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, before)

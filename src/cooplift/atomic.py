@@ -4,6 +4,8 @@ never sees half a file, and the cleanup of what an interrupted writer leaves beh
 from __future__ import annotations
 
 import os
+import signal
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -28,6 +30,26 @@ def atomic_path(path):
         raise
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def interrupt_deferred():
+    """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block ends, then act on
+    it as the handler in place would have: for writers that a Ctrl-C cannot stop cleanly
+    (np.savez's zipfile, cut mid-member, raises from its cleanup and leaves an archive whose
+    finalizer prints a traceback later). Python handles signals in the main thread only, so
+    elsewhere the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and callable(previous):   # default_int_handler raises KeyboardInterrupt
+        previous(signal.SIGINT, caught[0])
 
 
 def _interrupt_behind(e: BaseException):
