@@ -31,8 +31,9 @@ import numpy as np
 import tomli_w
 from typer.testing import CliRunner
 
+from cooplift.assembly import structure
 from cooplift.cli import COMPILING, app
-from cooplift.loading import builtin_names, read_document
+from cooplift.loading import builtin_names, load_scenario, read_document
 from cooplift.trajectory import Trajectory
 
 CHOICES = ["pd", "ideal", "geometric", "known", "adaptive", "consensus", "attitude", "linear",
@@ -167,9 +168,19 @@ def outcome(runner, path: Path, out: Path) -> tuple[str, str]:
     return ("failed with a reason", lines[0]) if ok else ("bad failure", r.stderr)
 
 
-def fuzz(n: int, seed: int, root: Path, progress=None, kinds=KINDS):
+def new_structure(path: Path, structures) -> bool:
+    """Whether the document at ``path`` loads into a kernel structure (assembly.structure)
+    outside ``structures``: running it would compile a kernel of its own."""
+    try:
+        return structure(load_scenario(path)) not in structures
+    except Exception:   # refused, or a bug: the run shows which, compiling nothing
+        return False
+
+
+def fuzz(n: int, seed: int, root: Path, progress=None, kinds=KINDS, structures=None):
     """Counts of the outcomes of n documents, and the bugs: (file, mutations, outcome,
-    detail)."""
+    detail). With ``structures`` (a set of assembly.structure keys) a document of another
+    structure is counted "new structure, not run" instead of compiling its kernel."""
     rng = np.random.default_rng(seed)
     docs = {name: read_document(name)[0] for name in builtin_names()}
     runner, counts, generated, bugs = CliRunner(), collections.Counter(), [], []
@@ -182,6 +193,9 @@ def fuzz(n: int, seed: int, root: Path, progress=None, kinds=KINDS):
             counts["not writable as TOML"] += 1
             continue
         generated.append(f)
+        if structures is not None and new_structure(f, structures):
+            counts["new structure, not run"] += 1
+            continue
         what, detail = outcome(runner, f, root / f"out{k}")
         counts[what] += 1
         if what not in ("refused", "completed", "failed with a reason"):

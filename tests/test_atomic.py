@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from cooplift.atomic import atomic_path, interrupt_deferred, remove_partial
+from cooplift.atomic import atomic_path, sigint_held, remove_partial
 
 
 def test_a_complete_write_is_renamed_into_place(tmp_path):
@@ -45,13 +45,13 @@ def test_remove_partial_removes_what_a_killed_writer_left_and_nothing_else(tmp_p
     assert sorted(p.name for p in run.iterdir()) == ["fig-3.2.png", "summary.json"]
 
 
-def test_a_ctrl_c_inside_interrupt_deferred_waits_for_the_block_then_interrupts(tmp_path):
+def test_a_ctrl_c_inside_sigint_held_waits_for_the_block_then_interrupts(tmp_path):
     """The Ctrl-C arrives mid-block: the block runs to its end (here: the write completes and
     is renamed into place), then KeyboardInterrupt is raised and the handler is restored."""
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
     path = tmp_path / "a.txt"
     try:
-        with pytest.raises(KeyboardInterrupt), interrupt_deferred(), atomic_path(path) as tmp:
+        with pytest.raises(KeyboardInterrupt), sigint_held(), atomic_path(path) as tmp:
             os.kill(os.getpid(), signal.SIGINT)
             time.sleep(0.05)   # Python runs the handler at the next bytecode: now deferred
             tmp.write_text("complete")

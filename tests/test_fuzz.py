@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 import cooplift as cl
 from cooplift.cli import app
-from cooplift.assembly import build, state_layout
+from cooplift.assembly import build, state_layout, structure
 from cooplift.loading import read_document
 from cooplift.schema import Simulation, ScenarioError
 
@@ -225,13 +225,15 @@ def test_extreme_simulation_settings_run_or_are_rejected(extreme):
 def test_a_sample_of_the_fuzz_benchmark_finds_no_bug(tmp_path):
     """200 documents of benchmarks/fuzz_scenarios.py (the benchmark runs 10,000) through
     `cooplift run` in process: each refused with one line, completed with finite signals or
-    stopped with a reason; without the mutation that switches choices, so that the sample
-    compiles no structure beyond the shipped ones."""
+    stopped with a reason. The sample compiles no structure beyond the shipped ones: no
+    mutation switches a choice, and a document whose deletions or extends chain make a new
+    structure (24 kernels in a fresh process, 17 s each, before this) is not run."""
     spec = importlib.util.spec_from_file_location(
         "fuzz_scenarios", Path(__file__).parents[1] / "benchmarks" / "fuzz_scenarios.py")
     fz = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(fz)
+    shipped = {structure(cl.load_scenario(name)) for name in cl.builtin_names()}
     counts, bugs = fz.fuzz(200, seed=18, root=tmp_path,
-                           kinds=[k for k in fz.KINDS if k != "choice"])
+                           kinds=[k for k in fz.KINDS if k != "choice"], structures=shipped)
     assert not bugs, [(what, detail) for _, _, what, detail in bugs[:3]]
     assert counts["refused"] >= 100 and counts["completed"] >= 20, counts

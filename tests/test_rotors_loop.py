@@ -227,3 +227,19 @@ def test_overrides_reach_the_record():
     r = sc.agent.rotors.vehicle_set()
     np.testing.assert_array_equal(r.arms, rot.plus_layout(0.2)[0])
     assert r.tau_m == 0.02 and r.k_eta == vehicle("thesis").k_eta
+
+
+def test_a_dormand_prince_scenario_is_placed_by_its_own_kernel(monkeypatch, pd_loop):
+    """vehicles/4.2.5-rotors runs on Dormand-Prince: build() evaluates its start (the rotor
+    speeds the mixer commands at t = 0) on that kernel, so that a cold run compiles it alone,
+    not the fixed-step kernel too; its evaluation is the fixed-step kernel's, bit for bit."""
+    calls = []
+    real = integrate.evaluate
+    monkeypatch.setattr(integrate, "evaluate",
+                        lambda *a, **k: calls.append(k.get("dopri5")) or real(*a, **k))
+    sc, p, y0, _ = pd_loop
+    _, y0_again = build(sc)
+    assert calls and all(calls), calls
+    assert np.array_equal(y0_again, y0)
+    (f_rk, s_rk), (f_dp, s_dp) = (real(0.0, y0, p, dopri5=k) for k in (False, True))
+    assert np.array_equal(f_dp, f_rk) and np.array_equal(s_dp, s_rk, equal_nan=True)

@@ -33,23 +33,29 @@ def atomic_path(path):
 
 
 @contextmanager
-def interrupt_deferred():
-    """Hold a Ctrl-C (SIGINT) that arrives inside the block until the block ends, then act on
-    it as the handler in place would have: for writers that a Ctrl-C cannot stop cleanly
-    (np.savez's zipfile, cut mid-member, raises from its cleanup and leaves an archive whose
-    finalizer prints a traceback later). Python handles signals in the main thread only, so
-    elsewhere the block runs as it is."""
+def sigint_held(children: bool = False):
+    """Hold Ctrl-C (SIGINT) over the block: one that arrives there is raised (by the handler
+    that was in place) at the end of the block, not in its middle; for work a Ctrl-C cannot
+    cut cleanly (np.savez's zipfile, cut mid-member, raises from its cleanup and leaves an
+    archive whose finalizer prints a traceback later). With ``children``, SIGINT is blocked
+    too, so that the processes started in the block inherit it blocked. A no-op outside the
+    main thread, where Python handles no signal."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    caught = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    came = []
+    old = signal.signal(signal.SIGINT, lambda *_: came.append(True))
+    blocked = children and hasattr(signal, "pthread_sigmask")
+    if blocked:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
-    if caught and callable(previous):   # default_int_handler raises KeyboardInterrupt
-        previous(signal.SIGINT, caught[0])
+        if blocked:   # a pending SIGINT is delivered now, to the recording handler
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, old)   # runs the pending handlers first
+        if came and callable(old):
+            old(signal.SIGINT, None)
 
 
 def _interrupt_behind(e: BaseException):

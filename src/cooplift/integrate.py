@@ -211,50 +211,67 @@ def _steps(y, t0, dt, stride, hold, log_last, A, B, C, T, Y, S, status, status_l
 
 class _Evaluator:
     """The closed loop of ``p`` at one point, as the first stage of a zero step of the
-    fixed-step kernel (a run's only compiled entry point), with its buffers and arguments made
-    once and the compiled code called without numba's dispatch: 1.3 us a call instead of 17
-    (a scipy reference makes millions). Not for several threads at once."""
+    fixed-step kernel or, with ``dopri5``, as the last-row evaluation of a one-row run of the
+    Dormand-Prince kernel (a run's only compiled entry point: a scenario on either compiles
+    one kernel, not both), with its buffers and arguments made once and the compiled code
+    called without numba's dispatch: 1.3 us a call instead of 17 (a scipy reference makes
+    millions). The Dormand-Prince kernel's evaluation logs the signals, asked for or not. Not
+    for several threads at once."""
 
-    def __init__(self, p, log: bool):
-        A, B, C = EULER
-        self.p, self.w = p, Workspace(p, 1)
-        self.T = np.zeros(2)
-        self.S = np.full((2 if log else 0, self.w.sig.size), np.nan)
-        w = self.w
-        self.args = (w.y, 0.0, 0.0, 1, 0, False, A, B, C, self.T, np.empty((2, w.y.size)),
-                     self.S, w.status, w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
-        steps = _for(p, _steps)
-        steps(*self.args)   # compile, or load from the cache
-        self.call = steps.overloads[tuple(typeof(a) for a in self.args)].entry_point
+    def __init__(self, p, log: bool, dopri5: bool = False):
+        self.p, self.w, self.log = p, Workspace(p, 1), log
+        w, m = self.w, self.w.y.size
+        if dopri5:
+            self.T = np.zeros(1)   # t_out: the one output time, the evaluation's
+            self.S = np.full((1, w.sig.size), np.nan)
+            self.args = (w.y, self.T, 1e-6, 1e-9, 1e-7, 0, True, np.empty((1, m)), self.S,
+                         w.status, w.status_last, w.u, w.sig, w.K, w.ys, w.y_new,
+                         np.empty(m), np.zeros(2, dtype=np.int64), *p)
+            kernel = _for(p, _dopri5)
+        else:
+            A, B, C = EULER
+            self.T = np.zeros(2)
+            self.S = np.full((2 if log else 0, w.sig.size), np.nan)
+            self.args = (w.y, 0.0, 0.0, 1, 0, False, A, B, C, self.T, np.empty((2, m)),
+                         self.S, w.status, w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
+            kernel = _for(p, _steps)
+        kernel(*self.args)   # compile, or load from the cache
+        self.call = kernel.overloads[tuple(typeof(a) for a in self.args)].entry_point
+        self.dopri5 = dopri5
 
     def __call__(self, t, y):
         w = self.w
         w.y[:] = y
         w.status[:] = 0.0   # the workspace keeps its signals: each evaluation rewrites its own
+        w.status_last[:] = 0.0
         self.T[:] = t
-        self.call(w.y, t, *self.args[2:])
-        return w.K[0].copy(), (self.S[0].copy() if self.S.shape[0] else None)
+        if self.dopri5:
+            self.call(*self.args)
+        else:
+            self.call(w.y, t, *self.args[2:])
+        return w.K[0].copy(), (self.S[0].copy() if self.log else None)
 
 
 _last = {}
 
 
-def _evaluator(p, log: bool) -> _Evaluator:
-    ev = _last.get(log)
+def _evaluator(p, log: bool, dopri5: bool) -> _Evaluator:
+    ev = _last.get((log, dopri5))
     if ev is None or ev.p is not p:
-        ev = _last[log] = _Evaluator(p, log)
+        ev = _last[log, dopri5] = _Evaluator(p, log, dopri5)
     return ev
 
 
-def evaluate(t, y, p, log=True):
+def evaluate(t, y, p, log=True, dopri5=False):
     """The state derivative of the closed loop at (t, y) and, with ``log``, its signal row
-    there."""
-    return _evaluator(p, log)(t, y)
+    there; by the Dormand-Prince kernel with ``dopri5`` (for a scenario that runs on it,
+    so that it compiles no second kernel)."""
+    return _evaluator(p, log, dopri5)(t, y)
 
 
-def rhs(t, y, p):
+def rhs(t, y, p, dopri5=False):
     """dy/dt of the closed loop at (t, y) (for references such as scipy's integrators)."""
-    return evaluate(t, y, p, log=False)[0]
+    return evaluate(t, y, p, log=False, dopri5=dopri5)[0]
 
 
 def signals_at(times, Y, p) -> np.ndarray:

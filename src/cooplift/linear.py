@@ -284,19 +284,18 @@ def linearize(sc: Scenario, at="steady", inputs: bool = True, tol: float = 1e-6)
         from .simulate import simulate
 
         t = float(at)
-        sim = sc.simulation
         traj = simulate(variant(sc, {"simulation.t_final": t}))
         if not traj.ok:
             raise ValueError(f"{sc.name}: the run failed at t = {traj.t[-1]:.4g} s, "
                              f"before {t:g} s")
         t, y = float(traj.t[-1]), traj.states[-1].copy()
-        del sim
     return _linearize_at(sc, p, layout, t, y, inputs)
 
 
 def _linearize_at(sc, p, layout, t, y, inputs=True) -> Linearization:
     labels = layout.labels()
-    J, E, steps = derivative(lambda z: integrate.rhs(t, z, p), y)
+    dopri5 = sc.simulation.method == "dopri5"   # the kernel the scenario's runs compile
+    J, E, steps = derivative(lambda z: integrate.rhs(t, z, p, dopri5), y)
     if not np.all(np.isfinite(J)):
         raise ValueError(f"{sc.name}: the closed loop is not differentiable at t = {t:g} s "
                          "(non-finite rates)")

@@ -8,13 +8,12 @@ import multiprocessing
 import signal
 import threading
 import time
-from contextlib import contextmanager
 from functools import partial
 from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .atomic import atomic_path, remove_partial
+from .atomic import atomic_path, remove_partial, sigint_held
 
 PREFIX = "thesis/"
 
@@ -147,7 +146,7 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
         # blocked): it stops the workers itself, so that none goes on to the experiments
         # still queued.
         resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
-        with _sigint_held(children=True):
+        with sigint_held(children=True):
             manager = ctx.Manager()
             pool = ctx.Pool(jobs, initializer=signal.signal,
                             initargs=(signal.SIGINT, signal.SIG_IGN))
@@ -164,12 +163,12 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
         pool.join()
     except BaseException:   # Ctrl-C, or an experiment that raised
         if pool is not None:
-            with _sigint_held():   # a second Ctrl-C does not cut the cleanup short
+            with sigint_held():   # a second Ctrl-C does not cut the cleanup short
                 pool.terminate()          # SIGTERM: a worker may stop in the middle of a file,
                 remove_partial(out_dir)   # so the temporaries go once every worker has stopped
         raise
     finally:
-        with _sigint_held():
+        with sigint_held():
             if listener is not None:
                 queue.put(None)
                 listener.join()
@@ -178,43 +177,16 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
     return [done[n] for n in names]
 
 
-@contextmanager
-def _sigint_held(children: bool = False):
-    """Hold Ctrl-C (SIGINT) over the block: one that arrives there is raised (by the handler
-    that was in place) at the end of the block, not in its middle. With ``children``, SIGINT
-    is blocked too, so that the processes started in the block inherit it blocked. A no-op
-    outside the main thread, where Python handles no signal."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    came = []
-    old = signal.signal(signal.SIGINT, lambda *_: came.append(True))
-    blocked = children and hasattr(signal, "pthread_sigmask")
-    if blocked:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        if blocked:   # a pending SIGINT is delivered now, to the recording handler
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-        signal.signal(signal.SIGINT, old)   # runs the pending handlers first
-        if came and callable(old):
-            old(signal.SIGINT, None)
-
-
 def structures_first(names: list[str]) -> list[str]:
     """``names`` with one experiment of each kernel structure first: workers then compile
     different kernels side by side, and the experiments that share one find it in the cache
     (two workers compiling the same structure at once would both pay for it)."""
-    from .assembly import params  # noqa: PLC0415
+    from .assembly import structure  # noqa: PLC0415
     from .loading import load_scenario  # noqa: PLC0415
-
-    def structure(name):
-        return tuple(type(c).__name__ for c in params(load_scenario(PREFIX + name)))
 
     seen, first, rest = set(), [], []
     for name in names:
-        key = structure(name)
+        key = structure(load_scenario(PREFIX + name))
         (rest if key in seen else first).append(name)
         seen.add(key)
     return first + rest

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from . import signals as registry
-from .atomic import atomic_path, interrupt_deferred
+from .atomic import atomic_path, sigint_held
 from .state import Layout
 
 
@@ -83,7 +83,7 @@ class Trajectory:
         under a temporary name renamed when complete; a Ctrl-C waits for the write to end."""
         path = Path(path)
         meta = {**self.meta, "layout": self.layout.spec() if self.layout else None}
-        with interrupt_deferred(), atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        with sigint_held(), atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(fh, t=self.t, states=self.states,
                                 meta=np.array(json.dumps(meta, default=_jsonable)),
                                 **self.signals)
