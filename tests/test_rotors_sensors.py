@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import cooplift as cl
-from cooplift.assembly import params
+from cooplift import integrate
+from cooplift.assembly import build, params
 from cooplift.params import P_K, P_KD, P_KP
 
 SCENARIO = "vehicles/4.2.5-rotors-sensors"
@@ -55,3 +56,18 @@ def test_the_commanded_thrust_biases_the_desired_rates_into_a_tilt(feedforward):
         else:
             assert tilt < 0.005, err[i]
 
+
+
+def test_a_sensed_scenario_is_placed_by_its_own_kernel_at_the_truth(monkeypatch):
+    """The start of vehicles/4.2.5-rotors-sensors (rotor speeds at the mixer's command) is
+    evaluated on the sensed kernel the run uses, with the readings made exact, so that a cold
+    run compiles that kernel alone; the state it gives is the unsensed start, bit for bit."""
+    seen = []
+    real = integrate.evaluate
+    monkeypatch.setattr(integrate, "evaluate", lambda t, y, p, **k: (
+        seen.append(p.sensed is not None) or real(t, y, p, **k)))
+    _, y0 = build(cl.load_scenario(SCENARIO))
+    assert seen and all(seen), seen
+    monkeypatch.undo()
+    _, y0_unsensed = build(cl.load_scenario(SCENARIO, {"sensors": None}))
+    assert np.array_equal(y0, y0_unsensed)

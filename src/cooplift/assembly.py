@@ -309,15 +309,14 @@ def initial_state(sc: Scenario, p: Params, layout: Layout) -> np.ndarray:
             put("Phi", a.euler, i)
         elif p.rotation is not None:   # R row by row, then Omega = 0
             put("R", euler_to_R(np.array(a.euler)).ravel(), i)
-    dopri5 = sc.simulation.method == "dopri5"
     if sc.payload.preload:
-        _preload(p, y0, layout, dopri5)
+        _preload(sc, p, y0, layout)
     if layout.levant_at >= 0:
-        _start_differentiator(p, y0, layout, dopri5)
+        _start_differentiator(sc, p, y0, layout)
     if starts_at_desired(sc):
-        _start_at_desired_attitude(p, y0, layout, dopri5)
+        _start_at_desired_attitude(sc, p, y0, layout)
     if p.rotors is not None:
-        _start_rotors(p, y0, layout, dopri5)
+        _start_rotors(sc, p, y0, layout)
     return y0
 
 
@@ -331,13 +330,21 @@ def starts_at_desired(sc: Scenario) -> bool:
     return sc.attitude.start_at_desired
 
 
-def _signal_row(p: Params, y0: np.ndarray, dopri5: bool) -> np.ndarray:
-    """The closed loop's signals at (0, y0), by the kernel the run will use (``dopri5``:
-    Dormand-Prince's), so that placing the team compiles no other."""
+def _signal_row(sc: Scenario, p: Params, y0: np.ndarray) -> np.ndarray:
+    """The closed loop's signals at (0, y0), by the kernel the run will use (Dormand-Prince's
+    for its runs; with sensors, the sensed one), so that placing the team compiles no other.
+    The team is placed from the truth: with sensors, their readings are made exact first
+    (an ideal sensor gives the unsensed loop's bits, tests/test_sensors_loop.py)."""
     from .integrate import evaluate  # noqa: PLC0415 (the compiled core, only when needed)
 
-    # the team is placed from the truth, not by what its sensors would see
-    return evaluate(0.0, y0, p._replace(sensed=None), dopri5=dopri5)[1]
+    dopri5 = sc.simulation.method == "dopri5"
+    if p.sensed is not None:
+        from .sensor_loop import Suite  # noqa: PLC0415
+
+        ideal = sc.sensors.model_copy(update={"imu": None, "mocap": None, "force": None})
+        plant = evaluate(0.0, y0, p, dopri5=dopri5)[1]   # its contact forces, for the readings
+        Suite(sc.model_copy(update={"sensors": ideal}), p, y0).sample(0.0, y0, plant)
+    return evaluate(0.0, y0, p, dopri5=dopri5)[1]
 
 
 def _agent_signal(S, i, name):
@@ -345,10 +352,10 @@ def _agent_signal(S, i, name):
     return S[o:o + signals.info(name).size]
 
 
-def _preload(p: Params, y0: np.ndarray, layout: Layout, dopri5: bool) -> None:
+def _preload(sc: Scenario, p: Params, y0: np.ndarray, layout: Layout) -> None:
     """Move each agent to where its contact force equals its setpoint f_i^d(0): x_i = a_i + z_i^d,
     evaluated by the compiled closed loop itself."""
-    S = _signal_row(p, y0, dopri5)
+    S = _signal_row(sc, p, y0)
     A = p.core.agent
     for i in range(p.n):
         f_d = np.asarray(_agent_signal(S, i, "f_d"))
@@ -360,28 +367,28 @@ def _preload(p: Params, y0: np.ndarray, layout: Layout, dopri5: bool) -> None:
         y0[layout.index("x", i)] += np.array(z_d) - _agent_signal(S, i, "z")
 
 
-def _start_differentiator(p: Params, y0: np.ndarray, layout: Layout, dopri5: bool) -> None:
+def _start_differentiator(sc: Scenario, p: Params, y0: np.ndarray, layout: Layout) -> None:
     """Start Levant's differentiator at the first force measurement, z0 = f_i(0) measured,
     with z1 = 0: from z0 = 0 it first has to slew across the newtons of the preload, which
     doubles its start-up error in f_i' (robustness/attitude-levant: 38 against 17-18 N/s,
     tools/attitude_levant_figure.py --rates)."""
-    S = _signal_row(p, y0, dopri5)
+    S = _signal_row(sc, p, y0)
     for i in range(p.n):
         y0[layout.index("z0", i)] = _agent_signal(S, i, "f_meas")
 
 
-def _start_rotors(p: Params, y0: np.ndarray, layout: Layout, dopri5: bool) -> None:
+def _start_rotors(sc: Scenario, p: Params, y0: np.ndarray, layout: Layout) -> None:
     """Start each agent's rotors at the speeds the mixer commands at t = 0, the motors' own
     steady state: the rotors then give the initial thrust and moment (below saturation), as
     the agents without rotors do."""
-    S = _signal_row(p, y0, dopri5)
+    S = _signal_row(sc, p, y0)
     for i in range(p.n):
         y0[layout.index("rotor_speed", i)] = _agent_signal(S, i, "rotor_cmd")
 
 
-def _start_at_desired_attitude(p: Params, y0: np.ndarray, layout: Layout, dopri5: bool) -> None:
+def _start_at_desired_attitude(sc: Scenario, p: Params, y0: np.ndarray, layout: Layout) -> None:
     """Set each quadcopter's attitude to the one its force law asks for at t = 0, at rest."""
-    S = _signal_row(p, y0, dopri5)
+    S = _signal_row(sc, p, y0)
     for i in range(p.n):
         if p.euler is not None:
             y0[layout.index("Phi", i)] = _agent_signal(S, i, "euler_des")
