@@ -21,6 +21,8 @@ KINDS = [
     ("thesis/5.5.3-a", "rigid payload, attitude law (5.15)-(5.21)"),
     ("thesis/6.4.2", "aerial manipulators, kinematic level"),
     ("robustness/gust", "PD loop, consensus, wind"),
+    ("vehicles/4.2.5-rotors", "PD loop, consensus, rotors; Dormand-Prince"),
+    ("vehicles/4.2.5-rotors-sensors", "the same at 500 Hz on sensors"),
 ]
 
 ENTRY = """
