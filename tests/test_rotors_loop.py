@@ -15,7 +15,7 @@ import pytest
 import cooplift as cl
 from cooplift import disturbances as dist
 from cooplift import integrate
-from cooplift.assembly import build, state_layout
+from cooplift.assembly import build, params, state_layout
 from cooplift.geometry import quat_to_R
 from cooplift.loading import load_scenario, variant
 from cooplift.models import rotors as rot
@@ -214,7 +214,7 @@ def test_aero_replaces_the_agents_quadratic_drag():
     the rotor and frame drag are the drag; the payload's stays."""
     sc = load_scenario("vehicles/4.2.5-rotors", {"agent.rotors.aero": True,
                                                  "wind": {"mean": WIND}})
-    p, _ = build(sc)
+    p = params(sc)   # the parameters alone: no initial state, so no kernel of its own
     rows = [dist.agent_row(p.hooks, i, dist.A_DRAG) for i in range(p.n + 1)]
     assert rows[:p.n] == [0.0] * p.n and rows[p.n] == sc.wind.payload_drag > 0.0
 
