@@ -60,7 +60,7 @@ class Rotors(NamedTuple):
     speeds_feedforward: int  # 1: the loops' feed-forward takes the speeds' thrust
 
     @classmethod
-    def of(cls, vehicle, aero: bool, at: int, speeds_feedforward: bool = False) -> "Rotors":
+    def of(cls, vehicle, aero: bool, at: int, speeds_feedforward: bool) -> "Rotors":
         """The record of a vehicle (vehicles.Vehicle)."""
         return cls(at=at, arms=np.ascontiguousarray(vehicle.arms),
                    directions=np.ascontiguousarray(vehicle.directions),
