@@ -1,7 +1,7 @@
 """Print the numbers of docs/vehicles.md, "Rotors and sensors together": vehicles/4.2.5-rotors-
 sensors over seeds 1-3 and with each sensor's noise alone, the PD loop's L, the feed-forward's
 thrust (command or speeds) under the gyroscope's noise alone, and 5.5.3-a on rotors with a
-sampled loop. A few minutes warm.
+sampled loop (each 5.5.3-a row: its claims' measured values in order). A few minutes warm.
 
     PYTHONPATH=src python tools/rotors_sensors_numbers.py
 """
@@ -43,8 +43,10 @@ def row(label, overrides, name=NAME):
 
 
 def claims(label, name, overrides):
+    """How many of the scenario's claims hold, and each one's measured value."""
     results = check_claims(cl.simulate(cl.load_scenario(name, overrides)))
-    print(f"{label:60s} {sum(r['passed'] for r in results)} of {len(results)} claims")
+    print(f"{label:60s} {sum(r['passed'] for r in results)} of {len(results)} claims: "
+          + ", ".join(f"{r['measured']:.3g}" for r in results))
 
 
 def tilt(feedforward):
@@ -86,6 +88,13 @@ def main():
     claims("vehicles/5.5.3-a-rotors, continuous loop (RK4 0.5 ms)", "vehicles/5.5.3-a-rotors",
            {"simulation.method": "rk4", "simulation.dt": 5e-4})
     claims("thesis/5.5.3-a, loop at 500 Hz (RK4 1 ms)", "thesis/5.5.3-a", sampled)
+    for tau_m in (0.003, 0.004):
+        claims(f"vehicles/5.5.3-a-rotors, 500 Hz, tau_m = {1e3 * tau_m:g} ms",
+               "vehicles/5.5.3-a-rotors", {**sampled, "agent.rotors.tau_m": tau_m})
+    sensed = {**sampled, "sensors": sensors}
+    claims("vehicles/5.5.3-a-rotors, 500 Hz, tau_m = 1 ms, on the sensors",
+           "vehicles/5.5.3-a-rotors", {**sensed, "agent.rotors.tau_m": 0.001})
+    claims("thesis/5.5.3-a, 500 Hz, on the sensors", "thesis/5.5.3-a", sensed)
 
 
 if __name__ == "__main__":
