@@ -1,8 +1,9 @@
-"""Rotors and sensors together (vehicles/4.2.5-rotors-sensors): the thrust the loops'
-feed-forward takes ([agent.rotors] feedforward). The scenario's claims are test_claims.py's.
+"""Rotors and sensors together (vehicles/4.2.5-rotors-sensors, vehicles/5.5.3-a-rotors-sensors):
+the thrust the loops' feed-forward takes ([agent.rotors] feedforward) and the thrust trim on the
+rotor speeds ([agent.rotors] thrust_trim). The scenarios' claims are test_claims.py's.
 
-Independent reference: the PD law's steady state (2.16) in closed form, with the mean of the
-logged desired-angle rates.
+Independent references: the PD law's steady state (2.16) and the Ch. 5 law's vertical force
+balance in closed form, with the means of the logged signals; the allocation for the trim.
 """
 
 import numpy as np
@@ -10,17 +11,21 @@ import pytest
 
 import cooplift as cl
 from cooplift import integrate
-from cooplift.assembly import build, params
-from cooplift.params import P_K, P_KD, P_KP
+from cooplift.assembly import build, params, state_layout
+from cooplift.models import rotors as rot
+from cooplift.params import P_K, P_KD, P_KF, P_KP
+from cooplift.signals import AGENT_OFFSET, NS_AGENT
 
 SCENARIO = "vehicles/4.2.5-rotors-sensors"
-#: the scenario with its gyroscope's white noise alone, the other sensors exact
-GYRO_ONLY = {"simulation.t_final": 20.0, "sensors": {"seed": 1, "imu": {
-    "rate": 500.0, "gyro_noise": 2.4e-4}}}
+CH5 = "vehicles/5.5.3-a-rotors-sensors"
+#: the scenario with its gyroscope's white noise alone, the other sensors exact, and without
+#: the thrust trim, which would take the commanded thrust's bias away
+GYRO_ONLY = {"simulation.t_final": 20.0, "agent.rotors.thrust_trim": None,
+             "sensors": {"seed": 1, "imu": {"rate": 500.0, "gyro_noise": 2.4e-4}}}
 
 
-def _run(overrides):
-    sc = cl.load_scenario(SCENARIO, overrides)
+def _run(overrides, name=SCENARIO):
+    sc = cl.load_scenario(name, overrides)
     traj = cl.simulate(sc)
     assert traj.ok, traj.meta["status"]["message"]
     return sc, traj
@@ -71,3 +76,71 @@ def test_a_sensed_scenario_is_placed_by_its_own_kernel_at_the_truth(monkeypatch)
     monkeypatch.undo()
     _, y0_unsensed = build(cl.load_scenario(SCENARIO, {"sensors": None}))
     assert np.array_equal(y0, y0_unsensed)
+
+
+def _agent(S, i, name, size):
+    o = i * NS_AGENT + AGENT_OFFSET[name]
+    return np.asarray(S[o:o + size])
+
+
+def test_the_thrust_trim_feeds_the_mixer_and_integrates_the_shortfall():
+    """With ``thrust_trim`` the mixer is given T + T_trim (the rotor-speed commands realize it
+    through the allocation: k_eta sum omega_c^2 = T + T_trim below saturation), and the trim's
+    rate is k_trim (T - k_eta sum omega^2) of the present speeds; held at zero when the mixer
+    gives up thrust. Checked at a state off the steady state (speeds 5 rad/s above the start,
+    trims of -0.3 to 0.4 N, and one of 60 N that saturates). Below saturation: L = 10 m."""
+    sc = cl.load_scenario(CH5, {"sensors": None, "attitude.length": 10.0})
+    p, y0 = build(sc)
+    layout = state_layout(sc)
+    y = y0.copy()
+    trims = (0.4, -0.3, 60.0)
+    for i in range(sc.n):
+        y[layout.index("rotor_speed", i)] += 5.0
+        y[layout.index("thrust_trim", i)] = trims[i]
+    dydt, S = integrate.evaluate(0.0, y, p)
+    k_eta, gain = p.rotors.k_eta, sc.agent.rotors.thrust_trim
+    for i in range(sc.n):
+        T = _agent(S, i, "wrench_cmd", 4)[0]
+        speeds = y[layout.index("rotor_speed", i)]
+        rate = dydt[layout.index("thrust_trim", i)]
+        code = _agent(S, i, "rotor_sat", 1)[0]
+        if trims[i] < 1.0:
+            assert code == rot.SAT_NONE
+            realized = k_eta * np.sum(_agent(S, i, "rotor_cmd", 4) ** 2)
+            assert abs(realized - (T + trims[i])) <= 1e-12 * T
+            assert abs(rate - gain * (T - k_eta * np.sum(speeds ** 2))) <= 1e-12 * gain * T
+            assert abs(rate) > 0.1   # the speeds' 5 rad/s: a real shortfall, not a zero
+        else:
+            assert code == rot.SAT_THRUST and rate == 0.0
+
+
+def _sink(trim):
+    """Agent mean vertical velocity error and each agent's logged thrust shortfall, 15-30 s."""
+    sc, traj = _run({"simulation.t_final": 30.0, "agent.rotors.thrust_trim": trim}, CH5)
+    late = traj.t >= 15.0
+    xi_z = np.asarray(traj["xi"])[late][..., 2].mean()
+    d = (np.asarray(traj["wrench_cmd"])[late][..., 0]
+         - np.asarray(traj["wrench"])[late][..., 0]).mean(axis=0)
+    return sc, xi_z, d
+
+
+def test_the_thrust_trim_stops_the_ch5_team_sinking():
+    """The Ch. 5 law (5.19) has no integral action: at the steady state the delivered thrust
+    carries the team, so sum_i K_z xi_z,i = -sum_i d_i, d_i the thrust agent i's motors fall
+    short of its command over time (the setpoints f_i^d carry the payload's weight and the
+    force errors sum to zero vertically). The logged rows fall on the control samples, where
+    each held command is new and the motors have not yet answered it: their mean shortfall is
+    d_i + b, with b measured where the trim makes the time average zero. On the scenario's
+    sensors over 15-30 s: without the trim the motors give 0.12 N less per agent and the team
+    sinks at about 0.6 m/s, within 10 % of the closed form; with it the logged shortfall is
+    only b (-0.012 N) and the team holds v_d within 0.05 m/s."""
+    sc, xi_trim, b = _sink(2.0)
+    _, xi_z, d = _sink(None)
+    K_z = params(sc).core.agent[:, P_KF + 8]
+    assert np.abs(b).max() < 0.03, b
+    assert abs(xi_trim) < 0.05, xi_trim
+    shortfall = d - b.mean()
+    assert (shortfall > 0.08).all(), shortfall
+    predicted = -shortfall.sum() / K_z.sum()
+    assert abs(xi_z - predicted) <= 0.1 * abs(predicted), (xi_z, predicted)
+    assert xi_z < -0.4

@@ -44,7 +44,8 @@ def state_layout(sc: Scenario) -> Layout:
         ATTITUDE_LOOPS[sc.attitude.loop][2]
     return Layout(sc.n, agent, sc.payload.kind, sc.control.law in ("adaptive", "consensus"),
                   bool(sc.sensing and sc.sensing.differentiator), reference=dynamic,
-                  rotors=sc.agent.rotors is not None)
+                  rotors=sc.agent.rotors is not None,
+                  trim=sc.agent.rotors is not None and sc.agent.rotors.thrust_trim is not None)
 
 
 def _dynamic_level(sc: Scenario) -> bool:
@@ -92,8 +93,11 @@ def params(sc: Scenario) -> Params:
 def _rotors(sc: Scenario, layout: Layout) -> Rotors:
     """The vehicle set's rotors (schema.Rotors), the rotor speeds after the agent's states."""
     r = sc.agent.rotors
-    return Rotors.of(r.vehicle_set(), r.aero, at=layout.slices()["rotor_speed"][1],
-                     speeds_feedforward=r.feedforward == "speeds")
+    slices = layout.slices()
+    return Rotors.of(r.vehicle_set(), r.aero, at=slices["rotor_speed"][1],
+                     speeds_feedforward=r.feedforward == "speeds",
+                     trim_at=slices["thrust_trim"][1] if r.thrust_trim is not None else -1,
+                     trim_rate=r.thrust_trim or 0.0)
 
 
 def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:

@@ -34,7 +34,7 @@ from .models.quadrotor import (contact_torque_body, euler_attitude_acceleration,
 from .models import arm_dynamics as arm_dyn
 from .models.manipulator import kinematics
 from .models.rigid_payload import angular_acceleration
-from .models.rotors import body_wrench, mix, motor_rates
+from .models.rotors import SAT_THRUST, body_wrench, mix, motor_rates
 from .params import P_CB, P_CP, P_J, P_M, P_R, P_RHO
 from .signals import (G_AC, G_DRAGC, G_FS, G_OMC, G_OMC1, G_Q, G_VC, G_WIND, G_XC, NS_AGENT,
                       S_ACC, S_ARM, S_B3, S_DRAG, S_EUL, S_F, S_F1, S_FA, S_JA, S_JC, S_Q, S_QD,
@@ -174,6 +174,15 @@ def rotor_force(t, i, T, sig, euler, hooks):
 
 
 @inline
+def speeds_thrust(y, w0, rotors):
+    """k_eta sum_j omega_j^2: the collective thrust of the rotor speeds at y[w0:]."""
+    s = 0.0
+    for j in range(rotors.arms.shape[0]):
+        s += y[w0 + j] * y[w0 + j]
+    return rotors.k_eta * s
+
+
+@inline
 def delivered_thrust(y, i, core, rotors, T):
     """The collective thrust of agent i that the loops' feed-forward takes: the commanded T,
     or with ``[agent.rotors] feedforward = "speeds"`` k_eta sum_j omega_j^2 of the rotor
@@ -185,11 +194,7 @@ def delivered_thrust(y, i, core, rotors, T):
         return T
     if rotors.speeds_feedforward == 0:
         return T
-    w0 = i * core.na + rotors.at
-    s = 0.0
-    for j in range(rotors.arms.shape[0]):
-        s += y[w0 + j] * y[w0 + j]
-    return rotors.k_eta * s
+    return speeds_thrust(y, i * core.na + rotors.at, rotors)
 
 
 @inline
@@ -200,13 +205,25 @@ def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
     frame and the body moment the rotor speeds omega give now (rotors.body_wrench: the
     allocation; with ``aero`` the rotor and frame drag in the airspeed v_b = R^T (v - w),
     w the wind). R is the agent's attitude, Omega its body rate. A thrust-loss fault scales
-    the force, as it scales T without rotors."""
+    the force, as it scales T without rotors.
+
+    With ``thrust_trim`` the mixer is given T + T_trim, and the trim integrates what the
+    rotor speeds fall short of the command, T_trim' = k_trim (T - k_eta sum omega_j^2) (a
+    thrust loop on the speeds the ESCs report; held while the mixer gives up thrust, against
+    windup): lagging motors under a noisy command deliver less than its mean
+    (docs/vehicles.md, "The thrust trim")."""
     b, o, k = i * core.na, i * NS_AGENT, i * core.nu
     w0 = b + rotors.at
     cmd = sig[o + S_RCMD:o + S_RCMD + 4]   # the workspace of the commands
     M = get3(u, k + 1)
-    code = mix(u[k], M, rotors.mixer, rotors.k_eta, rotors.omega_min, rotors.omega_max, cmd)
+    T = u[k]
+    if rotors.trim_at >= 0:
+        T += y[b + rotors.trim_at]
+    code = mix(T, M, rotors.mixer, rotors.k_eta, rotors.omega_min, rotors.omega_max, cmd)
     motor_rates(y, w0, cmd, rotors.tau_m, rotors.omega_min, rotors.omega_max, dydt, w0)
+    if rotors.trim_at >= 0:
+        short = u[k] - speeds_thrust(y, w0, rotors)
+        dydt[b + rotors.trim_at] = 0.0 if code == SAT_THRUST else rotors.trim_rate * short
     w = ZERO
     eta = 1.0
     if hooks is not None:

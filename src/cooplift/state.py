@@ -48,6 +48,9 @@ AGENT_BLOCKS = {
 #: Appended to a quadcopter's blocks with ``[agent.rotors]`` (models/rotors.py).
 ROTOR_SPEEDS = (Block("rotor_speed", 4, "rad/s", "rotor speeds omega_1..omega_4 of the "
                       "agent's quad, lagging the mixer's commands (models/rotors.py)"),)
+#: And after them with ``[agent.rotors] thrust_trim`` (plant.rotor_layer).
+THRUST_TRIM = (Block("thrust_trim", 1, "N", "the thrust loop's trim, added to the collective "
+                     "thrust command so that the rotor speeds deliver the commanded mean"),)
 POINT = (Block("x_c", 3, "m", "payload position (2.7)"),
          Block("v_c", 3, "m/s", "payload velocity"))
 RIGID = POINT + (Block("q_c", 4, "1", "payload attitude, unit quaternion [q0, qv] (5.1)"),
@@ -96,15 +99,18 @@ class Layout:
     payload's, with their offsets in the flat state vector."""
 
     def __init__(self, n: int, agent: str, payload: str, estimate: bool, levant: bool,
-                 reference: bool = False, rotors: bool = False):
+                 reference: bool = False, rotors: bool = False, trim: bool = False):
         self._spec = {"n": n, "agent": agent, "payload": payload, "estimate": estimate,
                       "levant": levant}
         if reference:
             self._spec["reference"] = True
         if rotors:
             self._spec["rotors"] = True
+        if trim:
+            self._spec["trim"] = True
         self.n = n
-        self.agent = AGENT_BLOCKS[agent] + (ROTOR_SPEEDS if rotors else ())
+        self.agent = (AGENT_BLOCKS[agent] + (ROTOR_SPEEDS if rotors else ())
+                      + (THRUST_TRIM if trim else ()))
         self.payload = PAYLOAD_BLOCKS[payload]
         self.control = ((ESTIMATE if estimate else ()) + (LEVANT if levant else ())
                         + (REFERENCE if reference else ()))

@@ -58,9 +58,12 @@ class Rotors(NamedTuple):
     omega_max: float
     aero: int                # 1: rotor drag, flapping and frame drag (body_wrench)
     speeds_feedforward: int  # 1: the loops' feed-forward takes the speeds' thrust
+    trim_at: int             # offset of the thrust trim in an agent's states; -1: no trim
+    trim_rate: float         # its integral gain (1/s)
 
     @classmethod
-    def of(cls, vehicle, aero: bool, at: int, speeds_feedforward: bool) -> "Rotors":
+    def of(cls, vehicle, aero: bool, at: int, speeds_feedforward: bool, trim_at: int,
+           trim_rate: float) -> "Rotors":
         """The record of a vehicle (vehicles.Vehicle)."""
         return cls(at=at, arms=np.ascontiguousarray(vehicle.arms),
                    directions=np.ascontiguousarray(vehicle.directions),
@@ -69,7 +72,8 @@ class Rotors(NamedTuple):
                    k_flap=float(vehicle.k_flap), c_d=tuple(float(c) for c in vehicle.c_d),
                    tau_m=float(vehicle.tau_m), omega_min=float(vehicle.omega_min),
                    omega_max=float(vehicle.omega_max), aero=int(aero),
-                   speeds_feedforward=int(speeds_feedforward))
+                   speeds_feedforward=int(speeds_feedforward), trim_at=int(trim_at),
+                   trim_rate=float(trim_rate))
 
 
 def x_layout(arm):

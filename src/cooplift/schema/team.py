@@ -124,6 +124,9 @@ class Rotors(_Model):
     # the one the rotor speeds give (read from speed-reporting ESCs), which stays right when
     # the motors lag a noisy command (docs/vehicles.md, "The feed-forward on rotors")
     feedforward: Literal["command", "speeds"] = "command"
+    # a thrust loop on the reported rotor speeds: the integral gain (1/s) of the trim that
+    # makes the speeds' mean thrust the commanded one (plant.rotor_layer); unset: none
+    thrust_trim: Optional[Pos] = None
 
     @model_validator(mode="after")
     def _valid(self):
