@@ -86,8 +86,8 @@ def _agent(S, i, name, size):
 def test_the_thrust_trim_feeds_the_mixer_and_integrates_the_shortfall():
     """With ``thrust_trim`` the mixer is given T + T_trim (the rotor-speed commands realize it
     through the allocation: k_eta sum omega_c^2 = T + T_trim below saturation), and the trim's
-    rate is k_trim (T - k_eta sum omega^2) of the present speeds; held at zero when the mixer
-    gives up thrust. Checked at a state off the steady state (speeds 5 rad/s above the start,
+    rate is k_trim (T - k_eta sum omega^2) of the present speeds; held at zero while the mixer
+    saturates. Checked at a state off the steady state (speeds 5 rad/s above the start,
     trims of -0.3 to 0.4 N, and one of 60 N that saturates). Below saturation: L = 10 m."""
     sc = cl.load_scenario(CH5, {"sensors": None, "attitude.length": 10.0})
     p, y0 = build(sc)
@@ -114,9 +114,9 @@ def test_the_thrust_trim_feeds_the_mixer_and_integrates_the_shortfall():
             assert code == rot.SAT_THRUST and rate == 0.0
 
 
-def _sink(trim):
+def _sink(overrides):
     """Agent mean vertical velocity error and each agent's logged thrust shortfall, 15-30 s."""
-    sc, traj = _run({"simulation.t_final": 30.0, "agent.rotors.thrust_trim": trim}, CH5)
+    sc, traj = _run({"simulation.t_final": 30.0, **overrides}, CH5)
     late = traj.t >= 15.0
     xi_z = np.asarray(traj["xi"])[late][..., 2].mean()
     d = (np.asarray(traj["wrench_cmd"])[late][..., 0]
@@ -132,10 +132,10 @@ def test_the_thrust_trim_stops_the_ch5_team_sinking():
     each held command is new and the motors have not yet answered it: their mean shortfall is
     d_i + b, with b measured where the trim makes the time average zero. On the scenario's
     sensors over 15-30 s: without the trim the motors give 0.12 N less per agent and the team
-    sinks at about 0.6 m/s, within 10 % of the closed form; with it the logged shortfall is
-    only b (-0.012 N) and the team holds v_d within 0.05 m/s."""
-    sc, xi_trim, b = _sink(2.0)
-    _, xi_z, d = _sink(None)
+    sinks at 0.64 m/s, the closed form's 0.61 within 10 %; with the scenario's trim (1 1/s) the
+    logged shortfall is only b (-0.012 N) and the team holds v_d within 0.05 m/s (0.035)."""
+    sc, xi_trim, b = _sink({})
+    _, xi_z, d = _sink({"agent.rotors.thrust_trim": None})
     K_z = params(sc).core.agent[:, P_KF + 8]
     assert np.abs(b).max() < 0.03, b
     assert abs(xi_trim) < 0.05, xi_trim

@@ -34,7 +34,7 @@ from .models.quadrotor import (contact_torque_body, euler_attitude_acceleration,
 from .models import arm_dynamics as arm_dyn
 from .models.manipulator import kinematics
 from .models.rigid_payload import angular_acceleration
-from .models.rotors import SAT_THRUST, body_wrench, mix, motor_rates
+from .models.rotors import SAT_NONE, body_wrench, mix, motor_rates
 from .params import P_CB, P_CP, P_J, P_M, P_R, P_RHO
 from .signals import (G_AC, G_DRAGC, G_FS, G_OMC, G_OMC1, G_Q, G_VC, G_WIND, G_XC, NS_AGENT,
                       S_ACC, S_ARM, S_B3, S_DRAG, S_EUL, S_F, S_F1, S_FA, S_JA, S_JC, S_Q, S_QD,
@@ -209,8 +209,8 @@ def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
 
     With ``thrust_trim`` the mixer is given T + T_trim, and the trim integrates what the
     rotor speeds fall short of the command, T_trim' = k_trim (T - k_eta sum omega_j^2) (a
-    thrust loop on the speeds the ESCs report; held while the mixer gives up thrust, against
-    windup): lagging motors under a noisy command deliver less than its mean
+    thrust loop on the speeds the ESCs report; held while the mixer saturates, where the
+    shortfall is the limits' and not the noise's, against windup): lagging motors under a noisy command deliver less than its mean
     (docs/vehicles.md, "The thrust trim")."""
     b, o, k = i * core.na, i * NS_AGENT, i * core.nu
     w0 = b + rotors.at
@@ -223,7 +223,7 @@ def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
     motor_rates(y, w0, cmd, rotors.tau_m, rotors.omega_min, rotors.omega_max, dydt, w0)
     if rotors.trim_at >= 0:
         short = u[k] - speeds_thrust(y, w0, rotors)
-        dydt[b + rotors.trim_at] = 0.0 if code == SAT_THRUST else rotors.trim_rate * short
+        dydt[b + rotors.trim_at] = 0.0 if code != SAT_NONE else rotors.trim_rate * short
     w = ZERO
     eta = 1.0
     if hooks is not None:
