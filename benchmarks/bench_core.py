@@ -106,13 +106,16 @@ def main(names=SCENARIOS):
     print()
     print("the 500 Hz sampled loop, sensors sampled in Python once per control period "
           "(sensor_loop.py): real-time factor of a whole cl.simulate; vehicles/4.2.5-sensors "
-          "(RK4 at 2 ms), and with rotors vehicles/4.2.5-rotors-sensors (RK4 at 1 ms)")
+          "(RK4 at 2 ms), and with rotors vehicles/4.2.5-rotors-sensors and "
+          "vehicles/5.5.3-a-rotors-sensors (RK4 at 1 ms)")
     for name, label, overrides in (
             ("vehicles/4.2.5-sensors", "no sensors", {"sensors": None}),
             ("vehicles/4.2.5-sensors", "ideal sensors", {"sensors": {"seed": 1}}),
             ("vehicles/4.2.5-sensors", "IMU + mocap + force", {}),
             ("vehicles/4.2.5-rotors-sensors", "rotors, no sensors", {"sensors": None}),
-            ("vehicles/4.2.5-rotors-sensors", "rotors + IMU + mocap + force", {})):
+            ("vehicles/4.2.5-rotors-sensors", "rotors + IMU + mocap + force", {}),
+            ("vehicles/5.5.3-a-rotors-sensors", "Ch. 5, rotors, no sensors", {"sensors": None}),
+            ("vehicles/5.5.3-a-rotors-sensors", "Ch. 5, rotors + IMU + mocap + force", {})):
         sc = cl.load_scenario(name, overrides)
         print(f"{label:30s} {sc.simulation.t_final / best(lambda: cl.simulate(sc), 3):8.1f} x")
 
