@@ -178,9 +178,12 @@ def test_invalid_draws_are_rows_with_the_reason(tmp_path):
 
 @pytest.fixture(scope="module")
 def local(tmp_path_factory):
-    """The reference: the sweep of 36 runs (t_final 1 s) run here, uninterrupted."""
+    """The reference: the sweep of 36 runs (t_final 20 s) run here, uninterrupted. Runs of 20 s
+    (about 15 ms each, warm) so that an interrupt sent when the first batch is written finds
+    the sweep still running (at 1 s the other 17 batches took about 0.1 s, and a busy machine
+    delayed the signal past the sweep's end)."""
     tmp = tmp_path_factory.mktemp("local")
-    spec = spec_file(tmp, samples=18, batch=2, t_final=1.0)
+    spec = spec_file(tmp, samples=18, batch=2, t_final=20.0)
     return spec, run_sweep(load_spec(spec), tmp / "out")
 
 
