@@ -8,13 +8,16 @@ Three compiled structures with the Sensed record: 4.2.5 (PD loop), 3.2.3 (geomet
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 import cooplift as cl
 from cooplift.analysis import check_claims
-from cooplift.assembly import params
+from cooplift.assembly import params, state_layout
+from cooplift.geometry import euler_body_rates, euler_rates
 from cooplift.params import P_J, P_K, P_KD, P_KP
 from cooplift.schema import ScenarioError
-from cooplift.geometry import euler_body_rates, euler_rates
+from cooplift.sensing import MP_OM, MP_Q, MP_V, MP_X, NM
+from cooplift.sensor_loop import Suite
 
 SAMPLED = {"simulation.method": "rk4", "simulation.dt": 0.002, "control.rate": 500.0}
 SCENARIO = "vehicles/4.2.5-sensors"
@@ -159,9 +162,48 @@ def test_4_2_5_on_realistic_sensors_converges():
     ({"sensors.imu.gyro_noise": -1.0}, "sensors.imu.gyro_noise"),
     ({"sensing": {"velocity_noise": 0.01}}, "sensors: not with sensing"),
     ({"attitude.loop": "ideal"}, "sensors.imu: attitude.loop = 'ideal'"),
+    ({"sensors.payload": {"rate": 100.0}}, "sensors.payload: only the Ch. 5 law"),
 ])
 def test_bad_sensor_input_is_a_one_line_error(overrides, message):
     with pytest.raises(ScenarioError) as e:
         cl.load_scenario(SCENARIO, overrides)
     text = str(e.value)
     assert message in text and "\n" not in text, text
+
+
+@pytest.mark.parametrize("latency", [0.0, 0.02])
+def test_payload_motion_capture_measures_a_rotating_payload(latency):
+    """[sensors.payload] on a payload turning at a constant inertial angular velocity omega
+    about a tilted axis and moving at a constant velocity v (the state written by hand, the
+    closed form q(t) = exp(omega t / 2) q_0): the controllers' payload row holds the pose
+    released ``latency`` s before, the velocity and angular velocity the differences of
+    successive releases give, exact for this motion (to 1e-12), and without a filter. The
+    agents' sensors are ideal."""
+    sc = cl.load_scenario("thesis/5.5.3-a", {**SAMPLED, "sensors": {"seed": 3, "payload": {
+        "rate": 100.0, "latency": latency}}})
+    p, layout = params(sc), state_layout(sc)
+    omega, v = np.array([0.3, -0.5, 1.2]), np.array([1.0, 0.5, -0.2])
+    R0 = Rotation.from_rotvec([0.2, 0.1, -0.4])
+
+    def state(t):
+        y = np.zeros(layout.size)
+        w = (Rotation.from_rotvec(omega * t) * R0).as_quat()   # [qv, q0]
+        y[layout.index("q_c")] = [w[3], w[0], w[1], w[2]]
+        y[layout.index("x_c")] = v * t
+        y[layout.index("v_c")] = v
+        y[layout.index("Omega_c")] = omega
+        return y, np.array([w[3], w[0], w[1], w[2]])
+
+    suite = Suite(sc, p, state(0.0)[0])
+    row = p.sensed.values[sc.n * NM:]
+    sig = np.zeros(4096)
+    for k in range(101):   # 0.2 s at the 500 Hz control rate
+        t = k / 500.0
+        suite.sample(t, state(t)[0], sig)
+    t_seen = 0.2 - latency
+    q_seen = state(t_seen)[1]
+    q = row[MP_Q:MP_Q + 4]
+    assert np.abs(q * np.sign(q @ q_seen) - q_seen).max() < 1e-12
+    np.testing.assert_allclose(row[MP_X:MP_X + 3], v * t_seen, atol=1e-12)
+    np.testing.assert_allclose(row[MP_V:MP_V + 3], v, atol=1e-12)
+    np.testing.assert_allclose(row[MP_OM:MP_OM + 3], omega, atol=1e-12)

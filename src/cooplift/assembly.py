@@ -29,7 +29,7 @@ from .models.rigid_payload import RigidPayload
 from .models.rotors import Rotors
 from .params import AGENT_PARAMS, P_CB, P_CP, Core
 from .schema import Scenario, cable_start
-from .sensing import NM, Sensed
+from .sensing import NM, NP, Sensed
 from .state import Layout
 from .system import ATTITUDE_LOOPS, Dynamic, Params
 
@@ -87,7 +87,7 @@ def params(sc: Scenario) -> Params:
         carry=_carry(sc) if sc.control.law == "cable" else None,
         dynamic=_dynamic(sc, layout) if _dynamic_level(sc) else None,
         rotors=_rotors(sc, layout) if sc.agent.rotors else None,
-        sensed=Sensed(values=np.zeros(sc.n * NM)) if sc.sensors else None, **components)
+        sensed=Sensed(values=np.zeros(sc.n * NM + NP)) if sc.sensors else None, **components)
 
 
 def _rotors(sc: Scenario, layout: Layout) -> Rotors:
@@ -345,7 +345,8 @@ def _signal_row(sc: Scenario, p: Params, y0: np.ndarray) -> np.ndarray:
     if p.sensed is not None:
         from .sensor_loop import Suite  # noqa: PLC0415
 
-        ideal = sc.sensors.model_copy(update={"imu": None, "mocap": None, "force": None})
+        ideal = sc.sensors.model_copy(update={"imu": None, "mocap": None, "force": None,
+                                              "payload": None})
         plant = evaluate(0.0, y0, p, dopri5=dopri5)[1]   # its contact forces, for the readings
         Suite(sc.model_copy(update={"sensors": ideal}), p, y0).sample(0.0, y0, plant)
     return evaluate(0.0, y0, p, dopri5=dopri5)[1]

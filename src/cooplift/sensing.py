@@ -29,6 +29,7 @@ from .jit import inline, jit
 
 from . import disturbances as dist
 from .signals import offsets
+from .state import OMC, QC, VC
 from .vec3 import get3
 
 LAMBDA_0, LAMBDA_1 = 1.1, 1.5
@@ -42,9 +43,17 @@ _AT, NM = offsets(MEASURED)
 M_X, M_V, M_EUL, M_EUL1, M_R, M_OM, M_F = (_AT[name] for name, _ in MEASURED)
 
 
+#: The payload's row, after the agents' (rigid payload; ``[sensors.payload]``): position (m),
+#: velocity (m/s), attitude quaternion [q0, qv], angular velocity (rad/s, inertial frame).
+PAYLOAD_MEASURED = (("x_c", 3), ("v_c", 3), ("q_c", 4), ("Omega_c", 3))
+_PAT, NP = offsets(PAYLOAD_MEASURED)
+MP_X, MP_V, MP_Q, MP_OM = (_PAT[name] for name, _ in PAYLOAD_MEASURED)
+
+
 class Sensed(NamedTuple):
     """What the controllers measure, agent i's row at ``values[i * NM:(i + 1) * NM]``
-    (columns ``M_*``), held over the control period (sensor_loop.py writes it in place)."""
+    (columns ``M_*``), then the payload's (columns ``MP_*``), held over the control period
+    (sensor_loop.py writes it in place)."""
 
     values: np.ndarray   # (N * NM,)
 
@@ -55,6 +64,19 @@ def reading(sensed, i, col, truth):
     if sensed is not None:
         return get3(sensed.values, i * NM + col)
     return truth
+
+
+@inline
+def payload_reading(sensed, n, y, pay):
+    """The rigid payload's attitude quaternion, angular velocity and velocity the Ch. 5 law
+    sees: measured with ``sensed`` (n agents' rows before the payload's), else the state's
+    (at offset ``pay``)."""
+    if sensed is not None:
+        k, v = n * NM, sensed.values
+        return ((v[k + MP_Q], v[k + MP_Q + 1], v[k + MP_Q + 2], v[k + MP_Q + 3]),
+                get3(v, k + MP_OM), get3(v, k + MP_V))
+    return ((y[pay + QC], y[pay + QC + 1], y[pay + QC + 2], y[pay + QC + 3]),
+            get3(y, pay + OMC), get3(y, pay + VC))
 
 
 @inline

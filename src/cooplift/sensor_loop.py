@@ -18,7 +18,12 @@ with its own generator spawned from ``[sensors] seed``:
   low pass of the difference. The accelerometer's sample is the mean acceleration over its
   sample period (an IMU's delta-velocity output), from the true velocity change, in the body
   frame at the sample; so integrated it has no drift of its own beyond its noise and bias;
-* the contact-force sensor (sensors.ForceSensor) gives f_m.
+* the contact-force sensor (sensors.ForceSensor) gives f_m;
+* motion capture of a rigid payload (``[sensors.payload]``, sensors.Mocap) gives its position
+  and attitude, and its velocity and angular velocity are the differences of successive
+  releases, v_k = (x_k - x_k-1) rate and omega_k = log(R_k R_k-1^T) rate (the inertial-frame
+  angular velocity, R' = hat(omega) R), each low-pass filtered as the agents' velocity
+  without an IMU. Without it the Ch. 5 law reads the payload's true state.
 
 A sensor left out of ``[sensors]`` measures its quantities exactly (an ideal sensor at the
 controller's samples); with none, a run is bitwise the sampled-controller run without
@@ -30,13 +35,15 @@ sample falls on a control sample.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from . import integrate
-from .geometry import R_to_euler, euler_body_rates, euler_rates, euler_rot
-from .sensing import M_EUL, M_EUL1, M_F, M_OM, M_R, M_V, M_X, NM
+from .geometry import R_to_euler, euler_body_rates, euler_rates, euler_rot, quat_to_R
+from .sensing import (M_EUL, M_EUL1, M_F, M_OM, M_R, M_V, M_X, MP_OM, MP_Q, MP_V, MP_X,
+                      NM)
 from .sensors import ForceSensor, Imu, ImuParams, Mocap
 from .signals import AGENT_OFFSET, NS_AGENT
-from .state import ATT, V, X
+from .state import ATT, OMC, QC, VC, XC, V, X
 
 
 class Suite:
@@ -48,8 +55,9 @@ class Suite:
         self.n, self.na = n, p.core.na
         self.model = "euler" if p.euler is not None else (
             "rotation" if p.rotation is not None else "ideal")
-        self.rows = p.sensed.values.reshape(n, NM)   # a view: written in place
-        seeds = np.random.SeedSequence(cfg.seed).spawn(3 * n)
+        self.rows = p.sensed.values[:n * NM].reshape(n, NM)   # views: written in place
+        self.payload_row = p.sensed.values[n * NM:]
+        seeds = np.random.SeedSequence(cfg.seed).spawn(3 * n + 1)
         imu, mocap, force = cfg.imu, cfg.mocap, cfg.force
         self.imu = [Imu(ImuParams(rate=imu.rate, gyro_noise=imu.gyro_noise,
                                   gyro_random_walk=imu.gyro_random_walk,
@@ -72,6 +80,45 @@ class Suite:
             self.released = [None] * n
             self.x_prev = [x for x, _, _ in self.initial]
             self.v_hat = [v for _, v, _ in self.initial]
+        # the rigid payload's pose, for the Ch. 5 law
+        self.pay = p.core.payload_at if p.rigid is not None else -1
+        self.payload = None
+        if self.pay >= 0:
+            b = self.pay
+            self.payload_hat = [y0[b + XC:b + XC + 3].copy(), y0[b + VC:b + VC + 3].copy(),
+                                y0[b + QC:b + QC + 4].copy(), y0[b + OMC:b + OMC + 3].copy()]
+        if self.pay >= 0 and cfg.payload is not None:
+            m = cfg.payload
+            self.payload = Mocap(m.rate, m.position_std, m.attitude_std, m.latency, dt,
+                                 seeds[3 * n])
+            self.payload_alpha = 1.0 if m.velocity_cutoff is None else \
+                1.0 - np.exp(-2.0 * np.pi * m.velocity_cutoff / m.rate)
+            self.payload_released = None
+            self.payload_prev = (self.payload_hat[0], np.array(quat_to_R(self.payload_hat[2])))
+
+    def _payload(self, t, y):
+        """The rigid payload's measured x_c, v_c, q_c, Omega_c: the truth without its motion
+        capture, else the last release's pose and the filtered differences."""
+        b = self.pay
+        x, q = y[b + XC:b + XC + 3], y[b + QC:b + QC + 4]
+        if self.payload is None:
+            return x, y[b + VC:b + VC + 3], q, y[b + OMC:b + OMC + 3]
+        out = self.payload.update(t, x, quat_to_R(q))
+        if out is not None and out is not self.payload_released:
+            self.payload_released = out
+            x_m, R_m = out
+            x_prev, R_prev = self.payload_prev
+            hat, a, rate = self.payload_hat, self.payload_alpha, self.payload.rate
+            w = Rotation.from_matrix(R_m).as_quat()            # [qv, q0]
+            q_m = np.array([w[3], w[0], w[1], w[2]])
+            if q_m @ hat[2] < 0.0:   # the sign of the last estimate: q and -q are one attitude
+                q_m = -q_m
+            omega = Rotation.from_matrix(R_m @ R_prev.T).as_rotvec() * rate
+            hat[0], hat[2] = x_m, q_m
+            hat[1] = hat[1] + a * ((x_m - x_prev) * rate - hat[1])
+            hat[3] = hat[3] + a * (omega - hat[3])
+            self.payload_prev = (x_m, R_m)
+        return tuple(self.payload_hat)
 
     def _truth(self, y, i):
         """Agent i's true x, v, R (3, 3), Omega, and (Euler model) Phi, Phi'."""
@@ -127,6 +174,11 @@ class Suite:
                     Phi_m = R_to_euler(R) if self.mocap is not None else Phi
                     row[M_EUL:M_EUL + 3] = Phi_m
                     row[M_EUL1:M_EUL1 + 3] = euler_rates(Phi_m, Om)
+        if self.pay >= 0:
+            x, v, q, Om = self._payload(t, y)
+            row = self.payload_row
+            row[MP_X:MP_X + 3], row[MP_V:MP_V + 3], row[MP_Q:MP_Q + 4] = x, v, q
+            row[MP_OM:MP_OM + 3] = Om
 
 
 def run(p, y0, sim, hold, progress, suite, n_out, stride, edges):

@@ -105,7 +105,7 @@ def pd_agent(t, i, y, u, sig, status, log, core, pd, law, hooks, F, F_raw, f_d, 
     Gamma = mat3(A, i, P_GAMMA)
     F1 = commanded_force(Gamma, a, v_d1, f_d1, 0.0, core.g)
     if law is not None:
-        F1 = attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1)
+        F1 = attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1, sensed)
     if external is not None:
         F1 = ext_rate(i, F1, external)
     if hooks is not None:

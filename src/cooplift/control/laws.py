@@ -29,7 +29,7 @@ from ..signals import (G_AC, G_OMC1, G_QVE, G_SH, G_T, G_VD, G_XIC, NS_AGENT, S_
                        S_EULD1, S_EULE, S_F, S_F1, S_FC, S_FC1, S_FD, S_FD1, S_FD2, S_FE, S_FM,
                        S_FRE, S_MH, S_MH1, S_PSI, S_RD, S_SAT, S_SQ, S_TAU, S_VM, S_XI, S_XIF,
                        S_Z, S_ZT)
-from ..state import MHAT, OMC, QC, V, VC
+from ..state import MHAT, V, VC
 from ..vec3 import ZERO, at3, get3, mat3, put3
 from .force import commanded_force as force_law, consensus, mass_estimate_rate
 from .payload_attitude import (FD_RATE_EXACT, agent_setpoint, attitude_force,
@@ -111,8 +111,7 @@ def attitude_setpoints(t, y, sig, log, core, rigid, law, hooks, sensed):
     too) and the f_i' of :func:`law_force_rate`, through the payload model (5.9).
     """
     n, A, pay, tb = core.n, core.agent, core.payload_at, core.n * NS_AGENT
-    q = (y[pay + QC], y[pay + QC + 1], y[pay + QC + 2], y[pay + QC + 3])
-    Om = get3(y, pay + OMC)
+    q, Om, _ = sense.payload_reading(sensed, n, y, pay)
     Rc = quat_rot(q)
     tau, tau1 = ZERO, ZERO
     sF, st, sF1, st1, sF2, st2 = ZERO, ZERO, ZERO, ZERO, ZERO, ZERO
@@ -198,18 +197,21 @@ def limited(F, F1, hooks):
 
 
 @inline
-def attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1):
+def attitude_command_rate(i, y, sig, core, law, hooks, a, v_d1, Gamma, f_d1, sensed):
     """F_i' of the Ch. 5 law (5.19), for the exact desired-angle rates of the PD loop: needs
     f_i'' from z_i'' = x_i'' - a_i'', a_i'' = x_c'' + Omega_c' x rho + Omega_c x (Omega_c x rho),
     rho = R_c r_i, and the rate of the f^d' the law uses (f^d'', or zero). With Levant's
-    estimate of f_i' in (5.19) it is also the f_i' here; f_i'' stays the model's."""
+    estimate of f_i' in (5.19) it is also the f_i' here; f_i'' stays the model's. With
+    sensors the velocities and the payload's attitude are the measured ones; x_c'' and
+    Omega_c' stay the plant's."""
     A, pay, tb, o = core.agent, core.payload_at, core.n * NS_AGENT, i * NS_AGENT
-    v_c, Om = get3(y, pay + VC), get3(y, pay + OMC)
-    Rc = quat_rot((y[pay + QC], y[pay + QC + 1], y[pay + QC + 2], y[pay + QC + 3]))
+    q, Om, v_c = sense.payload_reading(sensed, core.n, y, pay)
+    Rc = quat_rot(q)
     a_c, Om1 = get3(sig, tb + G_AC), get3(sig, tb + G_OMC1)
     f_d2 = get3(sig, o + S_FD2) if law.fd_rate == FD_RATE_EXACT else ZERO
     rho = v3.mv(Rc, at3(A, i, P_R))
-    z1 = v3.sub(v3.sub(get3(y, i * core.na + V), v_c), v3.cross(Om, rho))
+    v = sense.reading(sensed, i, sense.M_V, get3(y, i * core.na + V))
+    z1 = v3.sub(v3.sub(v, v_c), v3.cross(Om, rho))
     z2 = v3.sub(v3.sub(a, a_c), v3.add(v3.cross(Om1, rho), v3.cross(Om, v3.cross(Om, rho))))
     f1, f2 = contact.force_rates(core.contact_kind, A[i, P_CB], A[i, P_CP], get3(sig, o + S_Z),
                                  z1, z2)

@@ -284,8 +284,11 @@ class Scenario(_Model):
         if self.sensors.imu is not None and self.attitude.loop == "ideal":
             raise ValueError("sensors.imu: attitude.loop = 'ideal' has no attitude loop to read "
                              "the gyroscope")
+        if self.sensors.payload is not None and self.control.law != "attitude":
+            raise ValueError("sensors.payload: only the Ch. 5 law (control.law = 'attitude') "
+                             "reads the payload's state")
         step, control = 1.0 / self.simulation.dt, self.control.rate
-        for name in ("imu", "mocap", "force"):
+        for name in ("imu", "mocap", "force", "payload"):
             sensor = getattr(self.sensors, name)
             if sensor is None:
                 continue

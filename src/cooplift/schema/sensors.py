@@ -52,3 +52,7 @@ class Sensors(_Model):
     imu: Optional[ImuSensor] = None
     mocap: Optional[MocapSensor] = None
     force: Optional[ForceSensor] = None
+    # motion capture of the rigid payload (the Ch. 5 law reads its attitude, angular velocity
+    # and velocity): the angular velocity is the difference of successive attitudes, as the
+    # velocity is of positions, low-pass filtered at ``velocity_cutoff``
+    payload: Optional[MocapSensor] = None
