@@ -14,6 +14,7 @@ from cooplift import integrate
 from cooplift.assembly import build, params, state_layout
 from cooplift.models import rotors as rot
 from cooplift.params import P_K, P_KD, P_KF, P_KP
+from cooplift.sensor_loop import Suite
 from cooplift.signals import AGENT_OFFSET, NS_AGENT
 
 SCENARIO = "vehicles/4.2.5-rotors-sensors"
@@ -88,8 +89,9 @@ def test_the_thrust_trim_feeds_the_mixer_and_integrates_the_shortfall():
     through the allocation: k_eta sum omega_c^2 = T + T_trim below saturation), and the trim's
     rate is k_trim (T - k_eta sum omega^2) of the present speeds; held at zero while the mixer
     saturates. Checked at a state off the steady state (speeds 5 rad/s above the start,
-    trims of -0.3 to 0.4 N, and one of 60 N that saturates). Below saturation: L = 10 m."""
-    sc = cl.load_scenario(CH5, {"sensors": None, "attitude.length": 10.0})
+    trims of -0.3 to 0.4 N, and one of 60 N that saturates). Below saturation: L = 10 m. On
+    the scenario's own (sensed) kernel, its readings made exact at that state."""
+    sc = cl.load_scenario(CH5, {"attitude.length": 10.0})
     p, y0 = build(sc)
     layout = state_layout(sc)
     y = y0.copy()
@@ -97,6 +99,9 @@ def test_the_thrust_trim_feeds_the_mixer_and_integrates_the_shortfall():
     for i in range(sc.n):
         y[layout.index("rotor_speed", i)] += 5.0
         y[layout.index("thrust_trim", i)] = trims[i]
+    ideal = sc.model_copy(update={"sensors": sc.sensors.model_copy(update={
+        "imu": None, "mocap": None, "force": None, "payload": None})})
+    Suite(ideal, p, y).sample(0.0, y, integrate.evaluate(0.0, y, p)[1])
     dydt, S = integrate.evaluate(0.0, y, p)
     k_eta, gain = p.rotors.k_eta, sc.agent.rotors.thrust_trim
     for i in range(sc.n):

@@ -178,12 +178,9 @@ def test_invalid_draws_are_rows_with_the_reason(tmp_path):
 
 @pytest.fixture(scope="module")
 def local(tmp_path_factory):
-    """The reference: the sweep of 36 runs (t_final 20 s) run here, uninterrupted. Runs of 20 s
-    (about 15 ms each, warm) so that an interrupt sent when the first batch is written finds
-    the sweep still running (at 1 s the other 17 batches took about 0.1 s, and a busy machine
-    delayed the signal past the sweep's end)."""
+    """The reference: the sweep of 36 runs (t_final 1 s) run here, uninterrupted."""
     tmp = tmp_path_factory.mktemp("local")
-    spec = spec_file(tmp, samples=18, batch=2, t_final=20.0)
+    spec = spec_file(tmp, samples=18, batch=2, t_final=1.0)
     return spec, run_sweep(load_spec(spec), tmp / "out")
 
 
@@ -212,7 +209,10 @@ def test_local_sweep_outputs(local, tmp_path):
 def test_interrupted_sweep_resumes_to_the_same_table(local, tmp_path, sig):
     spec, reference = local
     out = tmp_path / "out"
-    proc = cooplift("sweep", str(spec), "--out", str(out), background=True)
+    # SIGINT as a terminal leaves it, also where this test runs with it ignored (started in
+    # the background by a shell), which the command would inherit and so never see Ctrl-C
+    proc = cooplift("sweep", str(spec), "--out", str(out), background=True,
+                    preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _wait_for_batches(out, proc, 1)
     proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=120)
