@@ -19,9 +19,10 @@ from cooplift.signals import AGENT_OFFSET, NS_AGENT
 
 SCENARIO = "vehicles/4.2.5-rotors-sensors"
 CH5 = "vehicles/5.5.3-a-rotors-sensors"
-#: the scenario with its gyroscope's white noise alone, the other sensors exact, and without
-#: the thrust trim, which would take the commanded thrust's bias away
-GYRO_ONLY = {"simulation.t_final": 20.0, "agent.rotors.thrust_trim": None,
+#: the scenario with its gyroscope's white noise alone, the other sensors exact, and the thrust
+#: trim off (gain 0: the bits of no trim, on the scenario's kernel), which would take the
+#: commanded thrust's bias away
+GYRO_ONLY = {"simulation.t_final": 20.0, "agent.rotors.thrust_trim": 0.0,
              "sensors": {"seed": 1, "imu": {"rate": 500.0, "gyro_noise": 2.4e-4}}}
 
 
@@ -140,7 +141,7 @@ def test_the_thrust_trim_stops_the_ch5_team_sinking():
     sinks at 0.64 m/s, the closed form's 0.61 within 10 %; with the scenario's trim (1 1/s) the
     logged shortfall is only b (-0.012 N) and the team holds v_d within 0.05 m/s (0.035)."""
     sc, xi_trim, b = _sink({})
-    _, xi_z, d = _sink({"agent.rotors.thrust_trim": None})
+    _, xi_z, d = _sink({"agent.rotors.thrust_trim": 0.0})   # off, on the same kernel
     K_z = params(sc).core.agent[:, P_KF + 8]
     assert np.abs(b).max() < 0.03, b
     assert abs(xi_trim) < 0.05, xi_trim

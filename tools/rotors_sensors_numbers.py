@@ -82,7 +82,7 @@ def tilt(feedforward):
     """Roll/pitch offset |Phi_d - Phi| after 12 s of 20 under the gyroscope's noise alone, and
     the mean desired-angle rate, agent 1."""
     o = {"simulation.t_final": 20.0, "agent.rotors.feedforward": feedforward,
-         "agent.rotors.thrust_trim": None,
+         "agent.rotors.thrust_trim": 0.0,
          "sensors": {"seed": 1, "imu": {"rate": 500.0, "gyro_noise": 2.4e-4}}}
     traj = cl.simulate(cl.load_scenario(NAME, o))
     late = traj.t >= 12.0
@@ -100,7 +100,7 @@ def main():
           f"{'deficit':>9s} {'sat':>9s} {'cmd std':>9s}")
     for seed in (1, 2, 3):
         row(f"seed {seed}", {"sensors.seed": seed})
-    row("seed 1, no thrust trim", {"agent.rotors.thrust_trim": None})
+    row("seed 1, no thrust trim", {"agent.rotors.thrust_trim": 0.0})
     for only in NOISE:
         row(f"only {only} noisy", {"sensors": scaled(sensors, 1.0, only)})
     for length in (0.2, 0.3, 0.8):
@@ -120,7 +120,7 @@ def main():
     ch5_row("thesis/5.5.3-a at 500 Hz, same sensors", {
         "simulation.method": "rk4", "simulation.dt": 0.002, "control.rate": 500.0,
         "sensors": sensors}, "thesis/5.5.3-a")
-    ch5_row("seed 1, no thrust trim", {"agent.rotors.thrust_trim": None})
+    ch5_row("seed 1, no thrust trim", {"agent.rotors.thrust_trim": 0.0})
     ch5_row("seed 1, feedforward = 'command'", {"agent.rotors.feedforward": "command"})
     for length in (0.1, 0.2, 0.4):
         for seed in (1, 2):

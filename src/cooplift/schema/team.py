@@ -10,6 +10,7 @@ from pydantic import Field, field_validator, model_validator
 
 from .base import (
     REFERENCE_INPUT,
+    NonNeg,
     Pos,
     Reference,
     Vec3,
@@ -125,8 +126,9 @@ class Rotors(_Model):
     # the motors lag a noisy command (docs/vehicles.md, "The feed-forward on rotors")
     feedforward: Literal["command", "speeds"] = "command"
     # a thrust loop on the reported rotor speeds: the integral gain (1/s) of the trim that
-    # makes the speeds' mean thrust the commanded one (plant.rotor_layer); unset: none
-    thrust_trim: Optional[Pos] = None
+    # makes the speeds' mean thrust the commanded one (plant.rotor_layer); unset: none; 0: its
+    # state kept at zero, the bits of none (a sweep over the gain compiles one kernel)
+    thrust_trim: Optional[NonNeg] = None
 
     @model_validator(mode="after")
     def _valid(self):
