@@ -37,12 +37,13 @@ def stats(traj):
             int((a("rotor_sat") > 0).sum(axis=0).max()), a("rotor_cmd").std(axis=0).mean())
 
 
-def row(label, overrides, name=NAME):
+def row(label, overrides, name=NAME, measure=None, width=34):
+    """One run's line: ``measure(traj)`` (the 4.2.5 ``stats`` by default), or where it stopped."""
     traj = cl.simulate(cl.load_scenario(name, overrides))
     if not traj.ok:
-        print(f"{label:34s} stops at {traj.t[-1]:.2f} s: {traj.meta['status']['message']}")
+        print(f"{label:{width}s} stops at {traj.t[-1]:.2f} s: {traj.meta['status']['message']}")
         return
-    print(f"{label:34s} " + " ".join(f"{v:9.3g}" for v in stats(traj)))
+    print(f"{label:{width}s} " + " ".join(f"{v:9.3g}" for v in (measure or stats)(traj)))
 
 
 def claims(label, name, overrides):
@@ -71,11 +72,7 @@ CH5 = "vehicles/5.5.3-a-rotors-sensors"
 
 
 def ch5_row(label, overrides, name=CH5):
-    traj = cl.simulate(cl.load_scenario(name, overrides))
-    if not traj.ok:
-        print(f"{label:40s} stops at {traj.t[-1]:.2f} s: {traj.meta['status']['message']}")
-        return
-    print(f"{label:40s} " + " ".join(f"{v:8.3g}" for v in ch5_stats(traj)))
+    row(label, overrides, name, ch5_stats, 40)
 
 
 def tilt(feedforward):
@@ -112,7 +109,7 @@ def main():
     claims("vehicles/4.2.5-rotors, feedforward = 'speeds'", "vehicles/4.2.5-rotors",
            {"agent.rotors.feedforward": "speeds"})
 
-    print(f"\n{'run':40s} " + " ".join(f"{h:>8s}" for h in (
+    print(f"\n{'run':40s} " + " ".join(f"{h:>9s}" for h in (
         "q_v_e", "xi", "xi_c", "f err", "mean q", "mean xi", "mean xic", "mean f", "deficit",
         "sat", "cmd std")))
     for seed in (1, 2, 3):
