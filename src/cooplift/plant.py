@@ -208,10 +208,11 @@ def rotor_layer(t, i, y, u, dydt, sig, log, core, R, Omega, rotors, hooks):
     the force, as it scales T without rotors.
 
     With ``thrust_trim`` the mixer is given T + T_trim, and the trim integrates what the
-    rotor speeds fall short of the command, T_trim' = k_trim (T - k_eta sum omega_j^2) (a
-    thrust loop on the speeds the ESCs report; held while the mixer saturates, where the
-    shortfall is the limits' and not the noise's, against windup): lagging motors under a noisy command deliver less than its mean
-    (docs/vehicles.md, "The thrust trim")."""
+    rotor speeds fall short of the command, T_trim' = k_trim (T - k_eta sum omega_j^2): a
+    thrust loop on the speeds the ESCs report, for lagging motors under a noisy command,
+    which deliver less than its mean. Held while the mixer saturates, where the shortfall is
+    the limits' and not the noise's (against windup). docs/vehicles.md, "Rotors and sensors
+    together"."""
     b, o, k = i * core.na, i * NS_AGENT, i * core.nu
     w0 = b + rotors.at
     cmd = sig[o + S_RCMD:o + S_RCMD + 4]   # the workspace of the commands

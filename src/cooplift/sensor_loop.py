@@ -46,6 +46,14 @@ from .signals import AGENT_OFFSET, NS_AGENT
 from .state import ATT, OMC, QC, VC, XC, V, X
 
 
+def _low_pass(mocap):
+    """The gain of a motion capture's velocity low pass per release, 1 - exp(-2 pi f_c /
+    rate) (1: none, each new difference replaces the estimate)."""
+    if mocap.velocity_cutoff is None:
+        return 1.0
+    return 1.0 - np.exp(-2.0 * np.pi * mocap.velocity_cutoff / mocap.rate)
+
+
 class Suite:
     """Every agent's sensors of a scenario (``sc.sensors``); :meth:`sample` writes what the
     controllers see into ``p.sensed.values``."""
@@ -75,8 +83,7 @@ class Suite:
         self.imu_out = [None] * n
         self.v_at_imu = [v for _, v, _ in self.initial]   # the true v at the last IMU sample
         if mocap:
-            self.alpha = 1.0 if mocap.velocity_cutoff is None else \
-                1.0 - np.exp(-2.0 * np.pi * mocap.velocity_cutoff / mocap.rate)
+            self.alpha = _low_pass(mocap)
             self.released = [None] * n
             self.x_prev = [x for x, _, _ in self.initial]
             self.v_hat = [v for _, v, _ in self.initial]
@@ -91,8 +98,7 @@ class Suite:
             m = cfg.payload
             self.payload = Mocap(m.rate, m.position_std, m.attitude_std, m.latency, dt,
                                  seeds[3 * n])
-            self.payload_alpha = 1.0 if m.velocity_cutoff is None else \
-                1.0 - np.exp(-2.0 * np.pi * m.velocity_cutoff / m.rate)
+            self.payload_alpha = _low_pass(m)
             self.payload_released = None
             self.payload_prev = (self.payload_hat[0], np.array(quat_to_R(self.payload_hat[2])))
 
