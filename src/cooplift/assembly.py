@@ -97,7 +97,7 @@ def _rotors(sc: Scenario, layout: Layout) -> Rotors:
     return Rotors.of(r.vehicle_set(), r.aero, at=slices["rotor_speed"][1],
                      speeds_feedforward=r.feedforward == "speeds",
                      trim_at=slices["thrust_trim"][1] if r.thrust_trim is not None else -1,
-                     trim_rate=r.thrust_trim if r.thrust_trim is not None else 0.0)
+                     trim_rate=r.thrust_trim or 0.0)
 
 
 def _dynamic(sc: Scenario, layout: Layout) -> Dynamic:

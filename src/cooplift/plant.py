@@ -188,8 +188,8 @@ def delivered_thrust(y, i, core, rotors, T):
     or with ``[agent.rotors] feedforward = "speeds"`` k_eta sum_j omega_j^2 of the rotor
     speeds (what speed-reporting ESCs tell the controller). The commanded T overstates the
     thrust wherever the motors lag a noisy command: the mean of omega^2 falls short of the
-    commanded omega_c^2 by var(omega_c) - var(omega) (docs/vehicles.md, "The feed-forward on
-    rotors")."""
+    commanded omega_c^2 by var(omega_c) - var(omega) (docs/vehicles.md, "Rotors and
+    sensors together")."""
     if rotors is None:
         return T
     if rotors.speeds_feedforward == 0:

@@ -123,7 +123,7 @@ class Rotors(_Model):
     aero: bool = False
     # the thrust in the attitude loops' exact feed-forward acceleration: the commanded one, or
     # the one the rotor speeds give (read from speed-reporting ESCs), which stays right when
-    # the motors lag a noisy command (docs/vehicles.md, "The feed-forward on rotors")
+    # the motors lag a noisy command (docs/vehicles.md, "Rotors and sensors together")
     feedforward: Literal["command", "speeds"] = "command"
     # a thrust loop on the reported rotor speeds: the integral gain (1/s) of the trim that
     # makes the speeds' mean thrust the commanded one (plant.rotor_layer); unset: none; 0: its
