@@ -3,7 +3,9 @@
 ``jit``: a compiled function of its own, cached on disk, called (LLVM inlines the small ones).
 It is compiled once per argument *type*: numba would compile it again for every constant value
 an argument takes (``at3(A, i, 13)``, ``at3(A, i, 4)``, ...: 8 versions of that one helper for
-3.2.2), which made a first run compile 40 % longer.
+3.2.2), which made a first run compile 40 % longer. Compiled code calls a twin of it, compiled
+without the CPython wrapper that a call from Python needs (numba builds one with every
+compile; nothing here uses the C-callable wrapper it also builds, so none is built).
 
 ``inline``: a block of the closed loop, inlined at numba's IR level into the ``kernel`` that
 calls it. The closed loop runs at full speed only inlined this way (as calls, even with LLVM's
@@ -19,6 +21,7 @@ inlining it (:class:`PrunedInlining`): each structure's kernel compiles only its
 from __future__ import annotations
 
 import copy
+from types import FunctionType
 
 from numba import config, njit, types
 from numba.core import ir
@@ -32,6 +35,11 @@ from numba.core.registry import CPUDispatcher
 from numba.core.untyped_passes import InlineInlinables
 
 
+#: Only the kernels are called from Python by the library, and nothing takes a C address: a
+#: C-callable wrapper would be compiled, for every function, in vain.
+_OPTIONS = {"nopython": True, "error_model": "numpy", "no_cfunc_wrapper": True}
+
+
 class _Dispatcher(CPUDispatcher):
     """A dispatcher that types calls by the arguments' types, not their constant values."""
 
@@ -40,17 +48,33 @@ class _Dispatcher(CPUDispatcher):
                                           {k: types.unliteral(v) for k, v in kws.items()})
 
 
+class _Helper(CPUDispatcher):
+    """A helper as Python calls it (compiled with a CPython wrapper); compiled code types and
+    calls ``compiled``, its twin without one (a first run compiles about 35 helpers)."""
+
+    def __init__(self, py_func):
+        super().__init__(py_func=py_func, locals={}, targetoptions=_OPTIONS)
+        self.enable_caching()
+        twin = FunctionType(py_func.__code__, py_func.__globals__, py_func.__name__,
+                            py_func.__defaults__, py_func.__closure__)
+        twin.__qualname__ = f"{py_func.__qualname__}.compiled"   # numba's cache names files by it
+        self.compiled = _Dispatcher(py_func=twin, locals={},
+                                    targetoptions={**_OPTIONS, "no_cpython_wrapper": True})
+        self.compiled.enable_caching()
+
+    @property
+    def _numba_type_(self):
+        return self.compiled._numba_type_
+
+
 def jit(func):
     """Compile ``func`` (cached on disk, numpy's error model: 1/0 is inf, not an exception)."""
     if config.DISABLE_JIT:
         return func
-    dispatcher = _Dispatcher(py_func=func, locals={},
-                             targetoptions={"nopython": True, "error_model": "numpy"})
-    dispatcher.enable_caching()
-    return dispatcher
+    return _Helper(func)
 
 
-inline = njit(cache=True, error_model="numpy", inline="always")
+inline = njit(cache=True, error_model="numpy", no_cfunc_wrapper=True, inline="always")
 
 _UNKNOWN = types.int64   # an argument type the pruning cannot decide on
 
@@ -60,6 +84,15 @@ class _Present:
     a ``literal_type`` off the argument's type, which a record type lacks)."""
 
     literal_type = "present"
+
+
+class _Fresh(ir.Block):
+    """A callee's block copied for one inlining. numba's inliner deep-copies a callee's
+    blocks twice more, each block with the function's whole variable scope (most of the time
+    of inlining); a block used once needs no copy."""
+
+    def __deepcopy__(self, memo):
+        return self
 
 
 @register_pass(mutates_CFG=True, analysis_only=False)
@@ -82,8 +115,13 @@ class PrunedInlining(InlineInlinables):
             return super()._do_work(state, work_list, block, i, expr, inline_worker)
         callee = self._pruned(func.py_func, [self._type_of(state, a) for a in expr.args],
                               inline_worker)
+        fresh = list(callee.blocks.values())
+        for b in fresh:
+            b.__class__ = _Fresh
         _, _, _, new_blocks = inline_worker.inline_ir(state.func_ir, block, i, callee,
                                                       func.py_func.__code__.co_freevars)
+        for b in fresh:
+            b.__class__ = ir.Block
         work_list.extend(new_blocks)
         return True
 
@@ -104,7 +142,7 @@ class PrunedInlining(InlineInlinables):
             self._ir[py_func] = worker.run_untyped_passes(py_func)
         source = self._ir[py_func]
         callee = source.copy()
-        callee.blocks = {k: copy.deepcopy(b) for k, b in source.blocks.items()}
+        callee.blocks = copy.deepcopy(source.blocks)
         callee._definitions = build_definitions(callee.blocks)
         dead_branch_prune(callee, arg_types)
         for dead in compute_cfg_from_blocks(callee.blocks).dead_nodes():
@@ -128,8 +166,10 @@ class _Compiler(CompilerBase):
         return [pm]
 
 
-kernel = njit(cache=True, error_model="numpy", _nrt=False, nogil=True, pipeline_class=_Compiler)
+kernel = njit(cache=True, error_model="numpy", _nrt=False, nogil=True, no_cfunc_wrapper=True,
+              pipeline_class=_Compiler)
 #: A kernel with reference counting, for a structure whose models allocate arrays (the
 #: aerial manipulators' full dynamics, models/manipulator.py): without it, numba refuses a
 #: callee that returns a new array.
-kernel_nrt = njit(cache=True, error_model="numpy", nogil=True, pipeline_class=_Compiler)
+kernel_nrt = njit(cache=True, error_model="numpy", nogil=True, no_cfunc_wrapper=True,
+                  pipeline_class=_Compiler)
