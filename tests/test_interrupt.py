@@ -114,6 +114,11 @@ CASES = {
     # name: (command after the output option, point, signal the whole group)
     "run-writing": (["run", "SCENARIO", "--csv"], writing, True),
     "run-after-trajectory": (["run", "SCENARIO", "--csv"], present("trajectory.npz"), True),
+    # the figures are drawn by a second process (plot/drawer.py), which leaves Ctrl-C to
+    # the command: signalled as a group, or the command alone
+    "run-drawing": (["run", "SCENARIO"], lambda out: any(out.glob(".fig-*.part*")), True),
+    "run-drawing-parent-only": (["run", "SCENARIO"], lambda out: any(out.glob(".fig-*.part*")),
+                                False),
     "reproduce-j1-writing": (["reproduce", "--only", "3.2.2,4.1.3", "-j", "1"], writing, True),
     "reproduce-j2-writing": (["reproduce", "--only", "3.2.2,3.2.3", "-j", "2"], writing, True),
     "reproduce-j2-parent-only": (["reproduce", "--only", "3.2.2,3.2.3,4.1.3", "-j", "2"],

@@ -137,8 +137,9 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     Exit code 0 on success, 1 if the run failed numerically (the trajectory up to the failure
     is still written), 2 for bad input (nothing is written), 130 when interrupted (the files
     written so far are complete; no partial file is left)."""
-    from .reproduce import run_to_dir
     from .loading import load_scenario
+    from .plot.drawer import Drawer
+    from .reproduce import run_to_dir
     from .schema import ScenarioError, ScenarioWarning
 
     try:
@@ -148,14 +149,14 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
     out_dir = out_dir or Path("runs") / sc.name
     try:
-        with _progress(quiet) as bar:
+        with _progress(quiet) as bar, Drawer() as drawer:   # figures beside, on the other core
             info = f"simulating {sc.simulation.t_final:g} s"
             task = bar.add_task(sc.name, total=1.0, info=info)
             summary = run_to_dir(
                 sc, out_dir, ("png", "pdf") if pdf else ("png",),
                 progress=lambda f: bar.update(task, completed=f, info=info),
                 on_compile=lambda: _notice(bar, task),
-                phase=lambda what: bar.update(task, info=what), view=view)
+                phase=lambda what: bar.update(task, info=what), view=view, drawer=drawer)
             if csv:
                 from .trajectory import Trajectory
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing
-import signal
 import threading
 import time
 from functools import partial
@@ -13,7 +12,7 @@ from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .atomic import atomic_path, remove_partial, sigint_held
+from .atomic import atomic_path, quiet_pool, remove_partial, sigint_held
 
 PREFIX = "thesis/"
 
@@ -57,21 +56,23 @@ def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
                progress: Optional[Callable[[float], None]] = None,
                on_compile: Optional[Callable[[], None]] = None,
                phase: Optional[Callable[[str], None]] = None, view: bool | str = False,
-               linear: bool = False) -> dict:
+               linear: bool = False, drawer=None) -> dict:
     """Simulate a scenario; write trajectory.npz, summary.json, its figures (and, with
     ``animate``, a GIF of each 3D snapshot figure; with ``view``, the 3D viewer view.html)
     to ``out_dir``. Returns the summary. ``progress`` and ``on_compile`` as for
     :func:`simulate.simulate`; ``phase`` is told what is done after the simulation
-    ("drawing 6 figures", ...); with ``linear`` the summary also has the slowest mode's
-    predicted convergence beside the run's (linear.convergence)."""
-    from .plot import FIGURES, save_figures  # noqa: PLC0415
-    from .plot.animate import ANIMATED, save_animation  # noqa: PLC0415
+    ("drawing the figures", ...); with ``linear`` the summary also has the slowest mode's
+    predicted convergence beside the run's (linear.convergence). With a ``drawer``
+    (plot.drawer.Drawer) the figures are drawn in its process while this one writes."""
+    from .plot.drawer import draw  # noqa: PLC0415
     from .simulate import simulate  # noqa: PLC0415
 
     say = phase or (lambda what: None)
     traj = simulate(sc, progress=progress, on_compile=on_compile)
-    say("writing the trajectory")
     out_dir.mkdir(parents=True, exist_ok=True)
+    if drawer is not None:
+        drawer.start(traj, sc.figures, out_dir, formats)
+    say("writing the trajectory")
     traj.save(out_dir / "trajectory.npz")
     summary = traj.summary()
     if linear:
@@ -80,10 +81,14 @@ def run_to_dir(sc, out_dir: Path, formats=("png",), animate: bool = False,
         say("linearizing")
         summary["linear"] = convergence(sc, traj)
     write_json(out_dir / "summary.json", summary)
-    figures = [f for f in sc.figures if f in FIGURES]
-    say(f"drawing {len(figures)} figures")
-    save_figures(traj, figures, out_dir, formats)
+    say("drawing the figures")
+    if drawer is not None:
+        drawer.wait()
+    else:
+        draw(traj, sc.figures, out_dir, formats)
     if animate:
+        from .plot.animate import ANIMATED, save_animation  # noqa: PLC0415
+
         numbers = [f for f in sc.figures if f in ANIMATED]
         for k, number in enumerate(numbers):
             say(f"animating {k + 1}/{len(numbers)}")
@@ -138,18 +143,14 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
             if on_done:
                 on_done(done[name])
         return [done[n] for n in names]
-    # spawn, not fork: the parent runs a progress thread and numba's threads
-    ctx = multiprocessing.get_context("spawn")
     manager = pool = listener = None
     try:
-        # Ctrl-C stops this process only (the workers ignore SIGINT, and start with it
-        # blocked): it stops the workers itself, so that none goes on to the experiments
-        # still queued.
+        # Ctrl-C stops this process only: it stops the workers itself, so that none goes on to
+        # the experiments still queued.
         resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
         with sigint_held(children=True):
-            manager = ctx.Manager()
-            pool = ctx.Pool(jobs, initializer=signal.signal,
-                            initargs=(signal.SIGINT, signal.SIG_IGN))
+            manager = multiprocessing.get_context("spawn").Manager()
+        pool = quiet_pool(jobs)
         queue = manager.Queue()
         listener = threading.Thread(target=_drain, args=(queue, relay), daemon=True)
         listener.start()
