@@ -1,10 +1,13 @@
 """The figures of `cooplift run` are drawn in a second process (plot/drawer.py): the same
 files, byte for byte, as drawn in the calling process, and its errors reach the caller."""
 
+import subprocess
+import sys
+
 import pytest
 
 import cooplift as cl
-from cooplift.plot.drawer import Drawer, draw
+from cooplift.plot.drawer import Drawer, beside, draw
 
 
 @pytest.fixture(scope="module")
@@ -33,3 +36,15 @@ def test_an_error_in_the_other_process_reaches_the_caller(short_run, tmp_path):
         drawer.start(traj, sc.figures, blocked)
         with pytest.raises(FileExistsError):
             drawer.wait()
+
+
+def test_only_a_first_run_without_the_plotting_code_imported_starts_a_drawer():
+    code = ("import sys; from cooplift.plot.drawer import Drawer, beside; "
+            "first, second = beside(), beside(); "
+            "ok = isinstance(first, Drawer) and second.__enter__() is None "
+            "and 'matplotlib' not in sys.modules; first.__exit__(None, None, None); "
+            "sys.exit(0 if ok else 1)")
+    assert subprocess.run([sys.executable, "-c", code], timeout=300).returncode == 0
+    draw_here = "import cooplift.plot.figures; from cooplift.plot.drawer import beside; " \
+                "import sys; sys.exit(0 if beside().__enter__() is None else 1)"
+    assert subprocess.run([sys.executable, "-c", draw_here], timeout=300).returncode == 0

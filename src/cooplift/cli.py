@@ -138,7 +138,7 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     is still written), 2 for bad input (nothing is written), 130 when interrupted (the files
     written so far are complete; no partial file is left)."""
     from .loading import load_scenario
-    from .plot.drawer import Drawer
+    from .plot.drawer import beside
     from .reproduce import run_to_dir
     from .schema import ScenarioError, ScenarioWarning
 
@@ -149,7 +149,7 @@ def run(scenario: str = typer.Argument(..., help="built-in name (see `list`) or 
     warnings.simplefilter("ignore", ScenarioWarning)   # printed below, once, on one line
     out_dir = out_dir or Path("runs") / sc.name
     try:
-        with _progress(quiet) as bar, Drawer() as drawer:   # figures beside, on the other core
+        with _progress(quiet) as bar, beside() as drawer:   # figures on the other core
             info = f"simulating {sc.simulation.t_final:g} s"
             task = bar.add_task(sc.name, total=1.0, info=info)
             summary = run_to_dir(
