@@ -1,5 +1,6 @@
 """The figures of `cooplift run` are drawn in a second process (plot/drawer.py): the same
-files, byte for byte, as drawn in the calling process, and its errors reach the caller."""
+files, byte for byte, as drawn in the calling process; its errors reach the caller; a process
+starts one at most."""
 
 import subprocess
 import sys
@@ -7,7 +8,7 @@ import sys
 import pytest
 
 import cooplift as cl
-from cooplift.plot.drawer import Drawer, beside, draw
+from cooplift.plot.drawer import Drawer, draw
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +45,7 @@ def test_only_a_first_run_without_the_plotting_code_imported_starts_a_drawer():
             "ok = isinstance(first, Drawer) and second.__enter__() is None "
             "and 'matplotlib' not in sys.modules; first.__exit__(None, None, None); "
             "sys.exit(0 if ok else 1)")
-    assert subprocess.run([sys.executable, "-c", code], timeout=300).returncode == 0
+    assert subprocess.run([sys.executable, "-c", code], timeout=300, check=False).returncode == 0
     draw_here = "import cooplift.plot.figures; from cooplift.plot.drawer import beside; " \
                 "import sys; sys.exit(0 if beside().__enter__() is None else 1)"
-    assert subprocess.run([sys.executable, "-c", draw_here], timeout=300).returncode == 0
+    assert subprocess.run([sys.executable, "-c", draw_here], timeout=300, check=False).returncode == 0
