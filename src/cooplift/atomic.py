@@ -1,15 +1,12 @@
 """Files written under a temporary name and renamed into place when complete, so that a reader
-never sees half a file, the cleanup of what an interrupted writer leaves behind, and worker
-processes that leave Ctrl-C to the process that started them."""
+never sees half a file, and the cleanup of what an interrupted writer leaves behind."""
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import threading
 from contextlib import contextmanager
-from multiprocessing import resource_tracker
 from pathlib import Path
 
 
@@ -75,19 +72,3 @@ def remove_partial(directory) -> None:
     process killed mid-write, which had no chance to delete its own."""
     for part in Path(directory).rglob(".*.part*"):   # the names atomic_path gives
         part.unlink()
-
-
-def quiet_pool(jobs: int, initializer=None):
-    """A pool of ``jobs`` spawned worker processes (not forked: the parent runs threads, numba's
-    among them) that ignore Ctrl-C, blocked as they start and ignored once they run: the
-    parent, which gets it, stops them itself. ``initializer`` runs in each as it starts."""
-    resource_tracker.ensure_running()   # it unblocks SIGINT when it starts
-    with sigint_held(children=True):
-        return multiprocessing.get_context("spawn").Pool(
-            jobs, initializer=_ignoring_sigint, initargs=(initializer,))
-
-
-def _ignoring_sigint(then) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if then is not None:
-        then()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import signal
 import threading
 import time
 from functools import partial
@@ -12,7 +13,7 @@ from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .atomic import atomic_path, quiet_pool, remove_partial, sigint_held
+from .atomic import atomic_path, remove_partial, sigint_held
 
 PREFIX = "thesis/"
 
@@ -143,14 +144,18 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
             if on_done:
                 on_done(done[name])
         return [done[n] for n in names]
+    # spawn, not fork: the parent runs a progress thread and numba's threads
+    ctx = multiprocessing.get_context("spawn")
     manager = pool = listener = None
     try:
-        # Ctrl-C stops this process only: it stops the workers itself, so that none goes on to
-        # the experiments still queued.
+        # Ctrl-C stops this process only (the workers ignore SIGINT, and start with it
+        # blocked): it stops the workers itself, so that none goes on to the experiments
+        # still queued.
         resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
         with sigint_held(children=True):
-            manager = multiprocessing.get_context("spawn").Manager()
-        pool = quiet_pool(jobs)
+            manager = ctx.Manager()
+            pool = ctx.Pool(jobs, initializer=signal.signal,
+                            initargs=(signal.SIGINT, signal.SIG_IGN))
         queue = manager.Queue()
         listener = threading.Thread(target=_drain, args=(queue, relay), daemon=True)
         listener.start()
