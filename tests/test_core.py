@@ -4,7 +4,7 @@ import re
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, solve_ivp
 
 import cooplift as cl
 from cooplift import integrate, system
@@ -13,6 +13,15 @@ from cooplift.schema import ScenarioWarning
 from cooplift.trajectory import split_signals
 
 from _support import constant_setpoints, max_rel_increase
+
+
+def test_rk8_weights_are_those_of_scipys_dop853_bit_for_bit():
+    A, B, C = integrate.TABLEAUX["rk8"]
+    n = DOP853.n_stages
+    np.testing.assert_array_equal(A, DOP853.A[:n, :n])
+    np.testing.assert_array_equal(B, DOP853.B)
+    # C is the row sums of A (the nodes the runs have always used): scipy's C to their rounding
+    np.testing.assert_allclose(C, DOP853.C[:n], rtol=0, atol=2e-15)
 
 
 def _final_signals(p, y):

@@ -15,9 +15,14 @@ from pathlib import Path
 
 def configure() -> None:
     """Point numba's cache at a directory named by the package's source hash (unless the user
-    chose one with NUMBA_CACHE_DIR). Through the environment, so that numba need not be
-    imported here (it reads NUMBA_CACHE_DIR when imported; worker processes inherit it), and
-    on numba's config too where numba is already imported."""
+    chose one with NUMBA_CACHE_DIR), and turn numba's colouring of error messages off.
+    Through the environment, so that numba need not be imported here (it reads both when
+    imported; worker processes inherit them), and on numba's config too where numba is
+    already imported (the cache directory; the colouring is then left as it is)."""
+    # numba builds an error message for every overload it tries and rejects while typing;
+    # with colorama installed, each colours it and so re-initialises the terminal twice
+    # (10 000 times in a first compile of thesis/3.2.3, 3-5 % of it)
+    os.environ.setdefault("NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING", "1")
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     digest = hashlib.sha1()

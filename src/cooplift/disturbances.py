@@ -21,10 +21,9 @@ of the communication graph, belong to the estimation law (control/force.Adaptive
 from __future__ import annotations
 
 import numpy as np
-from .jit import jit
-from scipy.linalg import expm, solve_continuous_lyapunov
 
 from . import vec3 as v3
+from .jit import jit
 from .signals import offsets
 
 # Saturation flags (logged as the per-agent signal "saturated")
@@ -146,6 +145,9 @@ def dryden_samples(sigma, scale, airspeed, dt, n, rng):
     (two-sided pi): x_{k+1} = e^{A dt} x_k + w_k with w_k ~ N(0, Q_d) (Van Loan), and x_0 drawn
     from the stationary covariance P of A P + P A^T + pi B B^T = 0.
     """
+    # scipy.linalg is imported here, not with the module: a run without wind loads faster
+    from scipy.linalg import expm, solve_continuous_lyapunov  # noqa: PLC0415
+
     out = np.zeros((n, 3))
     for axis, (A, B, C) in enumerate(dryden_filters(sigma, scale, airspeed)):
         m = A.shape[0]
@@ -171,6 +173,8 @@ def _sqrt_psd(S):
 
 def dryden_variance(sigma, scale, airspeed):
     """Stationary output variance of each shaping filter (= sigma^2 by construction)."""
+    from scipy.linalg import solve_continuous_lyapunov  # noqa: PLC0415
+
     return np.array([(C @ solve_continuous_lyapunov(A, -np.pi * B @ B.T) @ C.T)[0, 0]
                      for A, B, C in dryden_filters(sigma, scale, airspeed)])
 

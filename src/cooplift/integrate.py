@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import typeof
-from scipy.integrate import DOP853
 
 from . import plant, signals
 from .control.external import EXT_OFF, External
@@ -34,16 +33,50 @@ def _tableau(A, B):
     return A, np.array(B, dtype=float), A.sum(axis=1)
 
 
+def _lower(stages: int, entries: dict) -> list:
+    """A strictly lower-triangular A from its non-zero entries {(i, j): a_ij}."""
+    return [[entries.get((i, j), 0.0) for j in range(stages)] for i in range(stages)]
+
+
+#: The weights of the eighth-order solution of Dormand and Prince's 8(5,3) pair, as scipy's
+#: DOP853 holds them (its first 12 stages; tests/test_core.py checks them against scipy's, bit
+#: for bit). Written out so that a run does not import scipy.integrate (0.45 s of every
+#: `cooplift run`).
+_DOP853_A = {
+    (1, 0): 0.05260015195876773, (2, 0): 0.0197250569845379, (2, 1): 0.0591751709536137,
+    (3, 0): 0.02958758547680685, (3, 2): 0.08876275643042054, (4, 0): 0.2413651341592667,
+    (4, 2): -0.8845494793282861, (4, 3): 0.924834003261792, (5, 0): 0.037037037037037035,
+    (5, 3): 0.17082860872947386, (5, 4): 0.12546768756682242, (6, 0): 0.037109375,
+    (6, 3): 0.17025221101954405, (6, 4): 0.06021653898045596, (6, 5): -0.017578125,
+    (7, 0): 0.03709200011850479, (7, 3): 0.17038392571223998, (7, 4): 0.10726203044637328,
+    (7, 5): -0.015319437748624402, (7, 6): 0.008273789163814023, (8, 0): 0.6241109587160757,
+    (8, 3): -3.3608926294469414, (8, 4): -0.868219346841726, (8, 5): 27.59209969944671,
+    (8, 6): 20.154067550477894, (8, 7): -43.48988418106996, (9, 0): 0.47766253643826434,
+    (9, 3): -2.4881146199716677, (9, 4): -0.590290826836843, (9, 5): 21.230051448181193,
+    (9, 6): 15.279233632882423, (9, 7): -33.28821096898486, (9, 8): -0.020331201708508627,
+    (10, 0): -0.9371424300859873, (10, 3): 5.186372428844064, (10, 4): 1.0914373489967295,
+    (10, 5): -8.149787010746927, (10, 6): -18.52006565999696, (10, 7): 22.739487099350505,
+    (10, 8): 2.4936055526796523, (10, 9): -3.0467644718982196, (11, 0): 2.273310147516538,
+    (11, 3): -10.53449546673725, (11, 4): -2.0008720582248625, (11, 5): -17.9589318631188,
+    (11, 6): 27.94888452941996, (11, 7): -2.8589982771350235, (11, 8): -8.87285693353063,
+    (11, 9): 12.360567175794303, (11, 10): 0.6433927460157636,
+}
+_DOP853_B = [
+    0.054293734116568765, 0.0, 0.0, 0.0, 0.0, 4.450312892752409, 1.8915178993145003,
+    -5.801203960010585, 0.3111643669578199, -0.1521609496625161, 0.20136540080403034,
+    0.04471061572777259,
+]
+
 #: Fixed-step explicit Runge-Kutta methods by name: the classical fourth-order method, and the
-#: eighth-order solution of Dormand and Prince's 8(5,3) pair (the tableau of scipy's DOP853)
-#: without its error control. At the same error RK8 takes far fewer evaluations where the
-#: step is set by accuracy, not stability: 4.2.5 has lightly damped 290 rad/s spring modes
-#: (-1 +/- 290j 1/s), which RK4 resolves at 2 ms (4 evaluations per step) and RK8 more
-#: accurately at 10 ms (12 evaluations per step), 0.6 times the work.
+#: eighth-order solution of the Dormand-Prince 8(5,3) pair without its error control. At the
+#: same error RK8 takes far fewer evaluations where the step is set by accuracy, not
+#: stability: 4.2.5 has lightly damped 290 rad/s spring modes (-1 +/- 290j 1/s), which RK4
+#: resolves at 2 ms (4 evaluations per step) and RK8 more accurately at 10 ms (12 evaluations
+#: per step), 0.6 times the work.
 TABLEAUX = {
     "rk4": _tableau([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]],
                     [1 / 6, 1 / 3, 1 / 3, 1 / 6]),
-    "rk8": _tableau(DOP853.A[:DOP853.n_stages, :DOP853.n_stages], DOP853.B),
+    "rk8": _tableau(_lower(12, _DOP853_A), _DOP853_B),
 }
 EULER = _tableau([[0.0]], [1.0])
 

@@ -13,7 +13,6 @@ import numba
 import numpy as np
 
 from . import __version__, integrate
-from .sensor_loop import Suite, run as run_sensed
 from .assembly import build, state_layout
 from .schema import Scenario, ScenarioWarning, warnings_of
 from .status import report as status_report, signal_failure
@@ -139,7 +138,12 @@ def chunk_edges(n_out: int) -> np.ndarray:
 
 def suite_of(sc: Scenario, p, y0):
     """The sensors of a run (sensor_loop.Suite), None without ``[sensors]``."""
-    return Suite(sc, p, y0) if sc.sensors is not None else None
+    if sc.sensors is None:
+        return None
+    # sensor_loop (and scipy.spatial) imported here: a run without sensors loads faster
+    from .sensor_loop import Suite  # noqa: PLC0415
+
+    return Suite(sc, p, y0)
 
 
 def _integrate(p, y0, sim, hold, progress, suite=None):
@@ -148,7 +152,9 @@ def _integrate(p, y0, sim, hold, progress, suite=None):
     n_out, stride = output_grid(sim)
     edges = chunk_edges(n_out)
     if suite is not None:
-        return run_sensed(p, y0, sim, hold, progress, suite, n_out, stride, edges)
+        from .sensor_loop import run  # noqa: PLC0415
+
+        return run(p, y0, sim, hold, progress, suite, n_out, stride, edges)
     T = np.empty(n_out)
     Y = np.empty((n_out, y0.size))
     S = np.full((n_out, integrate.signal_width(p)), np.nan)

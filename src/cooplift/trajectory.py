@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -83,10 +84,15 @@ class Trajectory:
         under a temporary name renamed when complete; a Ctrl-C waits for the write to end."""
         path = Path(path)
         meta = {**self.meta, "layout": self.layout.spec() if self.layout else None}
-        with sigint_held(), atomic_path(path) as tmp, open(tmp, "wb") as fh:
-            np.savez_compressed(fh, t=self.t, states=self.states,
-                                meta=np.array(json.dumps(meta, default=_jsonable)),
-                                **self.signals)
+        arrays = {"t": self.t, "states": self.states,
+                  "meta": np.array(json.dumps(meta, default=_jsonable)), **self.signals}
+        # zlib's fastest level: half the time of np.savez_compressed's for a file 1 % larger
+        # (thesis/5.5.3-a: 0.50 s against 1.05 s, 14.3 MB against 14.2)
+        with sigint_held(), atomic_path(path) as tmp, \
+                zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as npz:
+            for name, value in arrays.items():
+                with npz.open(f"{name}.npy", "w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
         return path
 
     @classmethod
