@@ -49,3 +49,17 @@ def test_only_a_first_run_without_the_plotting_code_imported_starts_a_drawer():
     draw_here = "import cooplift.plot.figures; from cooplift.plot.drawer import beside; " \
                 "import sys; sys.exit(0 if beside().__enter__() is None else 1)"
     assert subprocess.run([sys.executable, "-c", draw_here], timeout=300, check=False).returncode == 0
+
+
+@pytest.mark.parametrize("name", ["thesis/3.2.2", "thesis/5.5.3-b-stable"])
+def test_drawing_loads_no_compiled_code(name, tmp_path):
+    """The drawing process needs matplotlib alone: a figure calling a compiled helper loaded
+    numba into it, a second of a run's figures."""
+    sc = cl.variant(cl.load_scenario(name), {"simulation.t_final": 1.0})
+    cl.simulate(sc).save(tmp_path / "run.npz")
+    code = ("import sys; from pathlib import Path; from cooplift.trajectory import Trajectory; "
+            "from cooplift.plot.drawer import draw; "
+            f"files = draw(Trajectory.load({str(tmp_path / 'run.npz')!r}), {sc.figures!r}, "
+            f"Path({str(tmp_path)!r})); "
+            f"sys.exit(len(files) != {len(sc.figures)} or 'numba' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], timeout=300, check=False).returncode == 0

@@ -370,7 +370,9 @@ def _rigid_snapshots(traj, times=None):
     """Fig. 5.5: one 3D panel per instant of the first 20 s, centred on the payload and to
     scale, so its rotation is visible: the disc in its body x-y plane, its body x axis (red),
     the contact points a_i = x_c + R_c r_i (5.5, light blue) and the agents."""
-    from ..geometry import quat_to_R  # noqa: PLC0415
+    # scipy's rotation, not geometry.quat_to_R: a compiled function would load numba into the
+    # drawing process (1 s of the figures of a run)
+    from scipy.spatial.transform import Rotation  # noqa: PLC0415
 
     sc = traj.meta["scenario"]
     radius = sc["payload"]["radius"]
@@ -383,7 +385,7 @@ def _rigid_snapshots(traj, times=None):
     for k, tk in enumerate(times):
         j = int(np.argmin(np.abs(traj.t - tk)))
         ax = fig.add_subplot(2, (len(times) + 1) // 2, k + 1, projection="3d")
-        c, R = traj["x_c"][j], quat_to_R(traj["q_c"][j])
+        c, R = traj["x_c"][j], Rotation.from_quat(np.roll(traj["q_c"][j], -1)).as_matrix()
         ax.plot(*(c + disc @ R.T).T, color="0.3")
         ax.plot(*np.column_stack([c, c + 1.3 * radius * R[:, 0]]), color="red", lw=2.5,
                 label="payload x axis")
