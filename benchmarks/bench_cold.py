@@ -16,6 +16,7 @@ import time
 #: differs, so each first run compiles its own.
 KINDS = [
     ("thesis/3.2.2", "PD loop, point mass, known mass"),
+    ("thesis/4.1.3", "PD loop, adaptive mass estimate (4.1)-(4.3)"),
     ("thesis/4.2.5", "PD loop, lift consensus"),
     ("thesis/3.2.3", "geometric SE(3) loop"),
     ("thesis/5.5.3-a", "rigid payload, attitude law (5.15)-(5.21)"),
@@ -65,9 +66,10 @@ def main():
             rows.append((name, kind, cold, compiled, cached))
     print("`cooplift run`, wall seconds: a fresh process with an empty cache (cold), the part of it "
           "spent compiling, and with the cache filled")
-    print(f"{'scenario':16s} {'structure':42s} {'cold':>7s} {'compile':>8s} {'cached':>7s}")
+    wn, wk = (max(len(r[c]) for r in rows) for c in (0, 1))
+    print(f"{'scenario':{wn}s} {'structure':{wk}s} {'cold':>7s} {'compile':>8s} {'cached':>7s}")
     for name, kind, cold, compiled, cached in rows:
-        print(f"{name:16s} {kind:42s} {cold:7.1f} {compiled:8.1f} {cached:7.1f}")
+        print(f"{name:{wn}s} {kind:{wk}s} {cold:7.1f} {compiled:8.1f} {cached:7.1f}")
     print()
     print("compile time of each entry point for thesis/3.2.2, in a fresh process with an empty cache")
     for entry in ("fixed-step kernel (integrate._steps)", "adaptive kernel (integrate._dopri5)",
