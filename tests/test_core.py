@@ -30,10 +30,12 @@ def _final_signals(p, y):
 
 @pytest.fixture(scope="module")
 def reference_322():
-    """scipy DOP853 at rtol 1e-10 on the same compiled right-hand side."""
+    """scipy DOP853 at rtol 1e-10 on the same compiled right-hand side. (atol 1e-12 took 18
+    times the evaluations, for components near zero, and moved the compared signals by 3e-10
+    relative, 3000 times below the tolerance of the tests.)"""
     p, y0 = build(cl.load_scenario("thesis/3.2.2"))
     sol = solve_ivp(lambda t, y: integrate.rhs(t, y, p), (0.0, 20.0), y0, method="DOP853",
-                    rtol=1e-10, atol=1e-12)
+                    rtol=1e-10, atol=1e-10)
     assert sol.success
     return p, y0, sol.y[:, -1]
 
