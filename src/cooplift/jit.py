@@ -16,8 +16,8 @@ calls it. The closed loop runs at full speed only inlined this way (as calls, ev
 every block, the branches of absent components included, and prune them only afterwards, so
 its pipeline here prunes each block's branches on the kernel's argument types *before*
 inlining it (:class:`PrunedInlining`): each structure's kernel compiles only its own code.
-A kernel is compiled without SSA (:class:`_Compiler`), so in a block a variable keeps one
-type (a name bound to a float and later to a tuple fails to type: give it a second name).
+A kernel is compiled without numba's SSA reconstruction and its rewrites after typing
+(:class:`_Compiler`).
 """
 
 from __future__ import annotations
@@ -162,10 +162,11 @@ def _untyped_pipeline(state):
 
 class _Compiler(CompilerBase):
     """numba's nopython pipeline with :class:`PrunedInlining`, without SSA and without the
-    rewrites after typing. An inlined block's IR is built without SSA (numba's inliner does
-    so), and the kernel neither changes a variable's type nor has array expressions to fuse:
-    rebuilding SSA over the whole inlined closed loop and scanning it for rewrites took 0.8-1.7
-    s of each first compile, for the same machine code (docs/performance.md)."""
+    rewrites after typing (numba's ``enable_ssa = False`` path). An inlined block's IR is
+    built without SSA (numba's inliner does so), and a kernel has no array expressions to
+    fuse (it allocates nothing): rebuilding SSA over the whole inlined closed loop and
+    scanning it for rewrites took 0.8-1.7 s of each first compile, for the same runs, bit for
+    bit, at the same speed (docs/performance.md)."""
 
     def define_pipelines(self):
         self.state.flags.enable_ssa = False
