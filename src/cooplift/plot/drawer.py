@@ -105,11 +105,7 @@ class Drawer:
 
 
 def _serve() -> None:
-    """The other process: import the plotting code (and what drawing imports on first use),
-    read the work, draw, reply."""
-    import mpl_toolkits.mplot3d  # noqa: F401, PLC0415 (the 3D snapshots)
-    import PIL.PngImagePlugin  # noqa: F401, PLC0415 (savefig's PNG encoder)
-
+    """The other process: import the plotting code, read the work, draw, reply."""
     from . import figures  # noqa: F401, PLC0415
 
     try:
