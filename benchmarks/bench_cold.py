@@ -1,7 +1,7 @@
 """Cold start: the wall time of a first `cooplift run` of each kind of scenario in a fresh
 process with an empty compile cache, the same run again with that cache filled, and what each
 compiled entry point costs to compile. Prints two tables; run with
-`python benchmarks/bench_cold.py` (about 5 minutes on 2 cores; run it on an idle machine)."""
+`python benchmarks/bench_cold.py` (about 3 minutes on 2 cores; run it on an idle machine)."""
 
 from __future__ import annotations
 
