@@ -38,7 +38,7 @@ def draw(traj, numbers, out_dir, formats=("png",)) -> list[Path]:
     return save_figures(traj, [f for f in numbers if f in FIGURES], out_dir, formats)
 
 
-_started = []   # the drawer this process started, if any
+_started = []   # not empty once this process has started a drawer
 
 
 def beside():
