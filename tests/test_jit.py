@@ -42,3 +42,79 @@ def test_a_helper_called_from_python_and_from_compiled_code_fresh_and_cached(tmp
         for quat in json.loads(out.stdout):
             quat = np.array(quat) * np.sign(quat[0] * ref[0])
             np.testing.assert_allclose(quat, ref, rtol=0, atol=1e-15)
+
+
+def _compiled_functions(module):
+    """The numba dispatchers defined in ``module`` (a helper's twin included)."""
+    from numba.core.registry import CPUDispatcher
+
+    found = [v for v in vars(module).values() if isinstance(v, CPUDispatcher)
+             and v.py_func.__module__ == module.__name__]
+    return found + [f.compiled for f in found if hasattr(f, "compiled")]
+
+
+def _globals_read(code):
+    """The global names a function's code (its nested functions included) reads."""
+    names = set(code.co_names)
+    for const in code.co_consts:
+        if hasattr(const, "co_names"):
+            names |= _globals_read(const)
+    return names
+
+
+def test_the_cache_key_covers_every_module_compiled_code_reads():
+    """Every module that defines compiled code, and the module of every function, class or
+    module such code reads as a global, is among the sources the cache directory is keyed on
+    (_jitcache.compiled_sources reads them off the import statements, without importing)."""
+    import importlib
+    import inspect
+    import pkgutil
+    from pathlib import Path
+
+    import cooplift
+    from cooplift._jitcache import compiled_sources
+
+    root = Path(cooplift.__file__).parent
+    keyed = {p.resolve() for p in compiled_sources(root)}
+    modules = [importlib.import_module(m.name) for m in
+               pkgutil.walk_packages(cooplift.__path__, "cooplift.") if m.name != "cooplift.__main__"]
+    functions = [f for m in modules for f in _compiled_functions(m)]
+    assert len(functions) > 150   # the plant, the laws, the kernels, their helpers
+    read = set()
+    for f in functions:
+        assert Path(inspect.getfile(f.py_func)).resolve() in keyed, f.py_func.__qualname__
+        for name in _globals_read(f.py_func.__code__):
+            value = f.py_func.__globals__.get(name)
+            source = value if inspect.ismodule(value) else inspect.getmodule(value)
+            if source is not None and source.__name__.startswith("cooplift"):
+                read.add(Path(source.__file__).resolve())
+    assert read and read <= keyed, sorted(map(str, read - keyed))
+
+
+def test_an_edit_outside_the_compiled_sources_keeps_the_cache(tmp_path):
+    """The cache key changes with an edit to a compiled module or to any module it imports,
+    not with an edit to the command line; a new compiling module brings its imports in."""
+    import shutil
+    from pathlib import Path
+
+    import cooplift
+    from cooplift._jitcache import source_key
+
+    pkg = tmp_path / "cooplift"
+    shutil.copytree(Path(cooplift.__file__).parent, pkg)
+
+    def key_after(path, text):
+        with open(pkg / path, "a") as f:
+            f.write(text)
+        return source_key(pkg)
+
+    key = source_key(pkg)
+    for path, changes in [("cli.py", False), ("reproduce.py", False), ("loading.py", False),
+                          ("vec3.py", True),             # imported by compiled modules
+                          ("models/vehicle.py", True),   # compiles code itself
+                          ("loading.py", False)]:
+        new = key_after(path, "\nEDITED = 1\n")
+        assert (new != key) == changes, path
+        key = new
+    (pkg / "models" / "new_law.py").write_text("from ..jit import jit\nfrom .. import loading\n")
+    assert key_after("loading.py", "\nEDITED = 2\n") != key   # now compiled code imports it

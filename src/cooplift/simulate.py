@@ -7,9 +7,9 @@ import threading
 import time
 import warnings
 from contextlib import contextmanager
+from importlib.metadata import version
 from typing import Callable, Optional
 
-import numba
 import numpy as np
 
 from . import __version__, integrate
@@ -19,6 +19,9 @@ from .status import report as status_report, signal_failure
 from .trajectory import Trajectory, split_signals
 
 N_CHUNKS = 10
+# read from the installed metadata, not by importing numba here: a module that imports numba
+# counts as compiling code for the cache's key (_jitcache.py)
+_NUMBA = version("numba")
 
 
 class SimulationFailed(RuntimeError):
@@ -69,7 +72,7 @@ def simulate(sc: Scenario, progress: Optional[Callable[[float], None]] = None,
                          "simulated_s": float(T[-1]), "realtime_factor": float(T[-1]) / wall
                          if wall > 0 else None},
               "versions": {"cooplift": __version__, "numpy": np.__version__,
-                           "numba": numba.__version__, "python": platform.python_version()},
+                           "numba": _NUMBA, "python": platform.python_version()},
               "integrator": {"method": sim.method, "dt": sim.dt, "rtol": sim.rtol,
                              "atol": sim.atol}})
     if strict and not report["ok"]:
