@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import collections
 import copy
+import functools
 import sys
 import tempfile
 import time
@@ -29,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import tomli_w
+import typer.testing
 from typer.testing import CliRunner
 
 from cooplift.assembly import structure
@@ -211,6 +213,9 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--keep", type=Path, help="copy the documents that found a bug here")
     a = ap.parse_args(argv)
+    # typer's CliRunner builds the click command anew on each invoke (about 50 ms, more than
+    # refusing a document takes): build it once (the test suite does so too, conftest.py)
+    typer.testing._get_command = functools.cache(typer.testing._get_command)
     t0 = time.perf_counter()
 
     def progress(k, counts):

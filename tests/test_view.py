@@ -26,6 +26,14 @@ def viewer(request, tmp_path_factory):
     return out / "view.html"
 
 
+def _until(read, done, timeout=10.0):
+    """``read()`` once ``done`` holds of it, or its last value after ``timeout`` seconds."""
+    end = time.monotonic() + timeout
+    while not done(value := read()) and time.monotonic() < end:
+        time.sleep(0.05)
+    return value
+
+
 def _frame(driver):
     """The slider's position (frame index) and the time it shows."""
     return driver.execute_script(f"const g = {FIGURE}; const s = g._fullLayout.sliders[0];"
@@ -49,18 +57,16 @@ def test_viewer_loads_offline_the_slider_moves_the_scene_and_play_advances(viewe
                               "Plotly.animate(g, [s.steps[Math.floor(s.steps.length / 2)].label],"
                               "{mode: 'immediate', frame: {duration: 0, redraw: true},"
                               " transition: {duration: 0}});")
-        time.sleep(1.0)
-        index, label = _frame(driver)
+        index, label = _until(lambda: _frame(driver), lambda f: f[0] == frames // 2)
         assert index == frames // 2 and float(label) > 1.0
-        assert scene.screenshot_as_png != first
+        assert _until(lambda: scene.screenshot_as_png, lambda png: png != first) != first
         cursor = driver.execute_script(f"const g = {FIGURE}; return g.data[g.data.length - 1].x[0]")
         assert cursor == pytest.approx(float(label), abs=0.01)   # the time plots' cursor
         play = next(b for b in driver.find_elements("css selector", ".updatemenu-button")
                     if "4x" in b.text)
         play.click()
-        time.sleep(2.0)
-        later, _ = _frame(driver)
-        assert later > index   # played on from where the slider was
+        later, _ = _until(lambda: _frame(driver), lambda f: f[0] >= index + 3)
+        assert later >= index + 3   # played on from where the slider was
         errors = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
         assert not errors, errors
         if os.environ.get("COOPLIFT_SCREENSHOT"):   # docs/img/view.png
