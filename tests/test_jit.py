@@ -77,7 +77,8 @@ def test_the_cache_key_covers_every_module_compiled_code_reads():
     root = Path(cooplift.__file__).parent
     keyed = {p.resolve() for p in compiled_sources(root)}
     modules = [importlib.import_module(m.name) for m in
-               pkgutil.walk_packages(cooplift.__path__, "cooplift.") if m.name != "cooplift.__main__"]
+               pkgutil.walk_packages(cooplift.__path__, "cooplift.")
+               if m.name != "cooplift.__main__"]   # which would run the command line
     functions = [f for m in modules for f in _compiled_functions(m)]
     assert len(functions) > 150   # the plant, the laws, the kernels, their helpers
     read = set()

@@ -18,8 +18,8 @@ import sys
 from pathlib import Path
 
 # an import statement: ``from X import names`` (in parentheses, over lines) or ``import X``
-_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+([\w.]+)[ \t]+import[ \t]+(\([^)]*\)|.*)|import[ \t]+([\w.]+))",
-                     re.M)
+_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+([\w.]+)[ \t]+import[ \t]+(\([^)]*\)|.*)"
+                     r"|import[ \t]+([\w.]+))", re.MULTILINE)
 
 
 def compiled_sources(root: Path) -> list[Path]:
@@ -33,7 +33,7 @@ def compiled_sources(root: Path) -> list[Path]:
     for name, path in files.items():
         here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
         imports[name] = found = []
-        for source, names, module in _IMPORT.findall(path.read_text(encoding="utf-8")):
+        for source, names, module in _IMPORT.findall(path.read_bytes().decode("utf-8", "replace")):
             source = source or module
             if source == "numba" or source.startswith("numba.") or source.lstrip(".") == "jit":
                 compiles.add(name)
