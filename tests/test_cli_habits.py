@@ -1,4 +1,4 @@
-"""The command line's habits: fast --help and list, no wrapping when piped, aligned list, the
+"""The command line's habits: fast --help, list and --version, no wrapping when piped, aligned list, the
 default output folder, help without stray markup, show and schema."""
 
 import json
@@ -23,7 +23,8 @@ MINI = TWO_AGENTS.replace("t_final = 0.5", "t_final = 0.2").replace(
     'name = "mini"', 'name = "mini"\ntitle = "Two agents for a moment"')
 
 
-@pytest.mark.parametrize("args", [["--help"], ["list"]], ids=["help", "list"])
+@pytest.mark.parametrize("args", [["--help"], ["list"], ["--version"]],
+                         ids=["help", "list", "version"])
 def test_help_and_list_answer_fast_in_a_fresh_process(args):
     """Best of three fresh processes under 0.5 s (the bound of issue 19; the interpreter's
     own start is part of it), and none of numba, scipy, matplotlib imported. The time is the
@@ -40,6 +41,17 @@ def test_help_and_list_answer_fast_in_a_fresh_process(args):
     r = cooplift(*args, env={**os.environ, "PYTHONPROFILEIMPORTTIME": "1"})
     imported = {line.split("|")[-1].strip() for line in r.stderr.splitlines() if "|" in line}
     assert not imported & {"numba", "scipy", "matplotlib", "pandas", "plotly"}, args
+
+
+def test_version_names_the_package_and_what_a_bug_report_needs():
+    from importlib.metadata import version
+
+    r = cooplift("--version")
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert r.stdout == (f"cooplift {cl.__version__} (numba {version('numba')}, numpy "
+                        f"{version('numpy')}, Python {sys.version.split()[0]})\n")
+    assert cl.__version__ == version("cooplift")   # the package says what pip installed
+    assert "--version" in cooplift("--help").stdout
 
 
 def test_list_is_aligned_and_not_wrapped_when_piped():

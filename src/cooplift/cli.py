@@ -57,15 +57,35 @@ def _adopt(group):
             _adopt(cmd)
 
 
-app = typer.Typer(cls=_Group, no_args_is_help=True, rich_markup_mode="markdown",
-                  # --install-completion / --show-completion for bash, zsh, fish, PowerShell
-                  help="Simulate and control teams of quadcopters that carry a payload together.")
+# --install-completion / --show-completion for bash, zsh, fish, PowerShell; the help is
+# the docstring of the group's callback (_main)
+app = typer.Typer(cls=_Group, no_args_is_help=True, rich_markup_mode="markdown")
 from .hardware.cli import arm_app  # noqa: E402
 
 app.add_typer(arm_app, name="arm", help="Talk to the arm's servo controller (thesis Ch. 7).")
 # soft_wrap: a line printed is one line, whatever the width (a pipe or file is 80 columns)
 err = Console(stderr=True, soft_wrap=True)
 out = Console(soft_wrap=True)
+
+
+def _version(asked: bool) -> None:
+    """``--version``: this package's version and those a bug report needs, read from the
+    installed metadata (importing numba would take longer than the answer)."""
+    if asked:
+        from importlib.metadata import version  # noqa: PLC0415
+        import platform  # noqa: PLC0415
+
+        from . import __version__  # noqa: PLC0415
+
+        out.print(f"cooplift {__version__} (numba {version('numba')}, numpy {version('numpy')}, "
+                  f"Python {platform.python_version()})", markup=False, highlight=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print the version and exit")):
+    """Simulate and control teams of quadcopters that carry a payload together."""
 
 
 def _fail(message: str, code: int = 2):
