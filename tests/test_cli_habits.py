@@ -1,5 +1,5 @@
-"""The command line's habits: fast --help, list and --version, no wrapping when piped, aligned list, the
-default output folder, help without stray markup, show and schema."""
+"""The command line's habits: fast --help, list and --version, no wrapping when piped, aligned
+list, the default output folder, help without stray markup, show and schema."""
 
 import json
 import os

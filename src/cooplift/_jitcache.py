@@ -33,7 +33,8 @@ def compiled_sources(root: Path) -> list[Path]:
     for name, path in files.items():
         here = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
         imports[name] = found = []
-        for source, names, module in _IMPORT.findall(path.read_bytes().decode("utf-8", "replace")):
+        text = path.read_bytes().decode("utf-8", "replace")   # a stray byte must not stop it
+        for source, names, module in _IMPORT.findall(text):
             source = source or module
             if source == "numba" or source.startswith("numba.") or source.lstrip(".") == "jit":
                 compiles.add(name)
