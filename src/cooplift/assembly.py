@@ -65,6 +65,18 @@ def structure(sc: Scenario) -> tuple:
     return sc.simulation.method == "dopri5", tuple(type(c).__name__ for c in params(sc))
 
 
+def one_of_each_structure(scenarios: dict[str, Scenario]) -> tuple[list[str], list[str]]:
+    """The names of ``scenarios``: one of each structure, and the rest. Processes working
+    through the first list side by side compile different kernels, and the rest then find
+    theirs in the cache (two processes compiling the same kernel at once both pay for it)."""
+    seen, first, rest = set(), [], []
+    for name, sc in scenarios.items():
+        key = structure(sc)
+        (rest if key in seen else first).append(name)
+        seen.add(key)
+    return first, rest
+
+
 def params(sc: Scenario) -> Params:
     """The compiled parameters of a validated scenario: its core and components."""
     layout = state_layout(sc)

@@ -58,6 +58,19 @@ def sigint_held(children: bool = False):
             old(signal.SIGINT, None)
 
 
+def worker_pool(jobs: int):
+    """A pool of ``jobs`` spawned processes that leave Ctrl-C to this one: they ignore SIGINT
+    and start with it blocked, so that a Ctrl-C while they start reaches none of them (spawn,
+    not fork: the caller may run a progress thread, and numba its own)."""
+    import multiprocessing  # noqa: PLC0415
+    from multiprocessing import resource_tracker  # noqa: PLC0415
+
+    resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
+    with sigint_held(children=True):
+        return multiprocessing.get_context("spawn").Pool(
+            jobs, initializer=signal.signal, initargs=(signal.SIGINT, signal.SIG_IGN))
+
+
 def _interrupt_behind(e: BaseException):
     """The KeyboardInterrupt that ``e`` was raised while handling, if any."""
     while e is not None:

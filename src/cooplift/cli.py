@@ -375,6 +375,47 @@ def reproduce(out_dir: Path = typer.Option(Path("results"), "--out", help="outpu
         raise typer.Exit(1)
 
 
+@app.command(name="compile")
+def compile_(scenarios: Optional[list[str]] = typer.Argument(
+                 None, metavar="[SCENARIO]...",
+                 help="built-in names or TOML files (default: every built-in scenario)"),
+             jobs: int = typer.Option(os.cpu_count() or 1, "--jobs", "-j",
+                                      help="scenarios compiled at once (processes)"),
+             quiet: bool = QUIET):
+    """Compile the scenarios' kernels into numba's cache ahead of their runs, so that each
+    first run starts in seconds: for a container image or a cluster node prepared once.
+
+    Exit code 0, 2 for bad input (nothing is compiled), 130 when interrupted (what was
+    compiled stays in the cache)."""
+    from .loading import builtin_names, load_scenario
+    from .precompile import prepare_all
+    from .schema import ScenarioError
+
+    try:
+        loaded = {name: load_scenario(name) for name in scenarios or builtin_names()}
+    except ScenarioError as e:
+        _fail(str(e))
+    if jobs < 1:
+        _fail(f"--jobs: must be at least 1, got {jobs}")
+    names = list(loaded)
+    jobs = min(jobs, len(names))
+    t0 = time.perf_counter()
+    with _progress(quiet) as bar:
+        task = bar.add_task(f"compile ({jobs} jobs)", total=len(names),
+                            info=f"0/{len(names)} scenarios")
+
+        def done(name, seconds):
+            bar.update(task, advance=1, info=f"{name} ({seconds:.1f} s)")
+
+        try:
+            prepare_all(loaded, jobs, done)
+        except KeyboardInterrupt:
+            _fail("interrupted; the kernels compiled so far are in the cache", 130)
+    out.print(f"{len(names)} scenario{'s' if len(names) > 1 else ''} ready in "
+              f"{time.perf_counter() - t0:.1f} s -> {os.environ.get('NUMBA_CACHE_DIR')}",
+              markup=False, highlight=False)
+
+
 @app.command()
 def sweep(spec: Path = typer.Argument(..., help="sweep spec (TOML), see docs/sweeps.md"),
           out_dir: Optional[Path] = typer.Option(

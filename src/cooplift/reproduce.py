@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing
-import signal
 import threading
 import time
 from functools import partial
@@ -13,7 +12,7 @@ from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .atomic import atomic_path, remove_partial, sigint_held
+from .atomic import atomic_path, remove_partial, sigint_held, worker_pool
 
 PREFIX = "thesis/"
 
@@ -144,24 +143,24 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
             if on_done:
                 on_done(done[name])
         return [done[n] for n in names]
-    # spawn, not fork: the parent runs a progress thread and numba's threads
-    ctx = multiprocessing.get_context("spawn")
+    from .assembly import one_of_each_structure  # noqa: PLC0415
+    from .loading import load_scenario  # noqa: PLC0415
+
     manager = pool = listener = None
     try:
-        # Ctrl-C stops this process only (the workers ignore SIGINT, and start with it
-        # blocked): it stops the workers itself, so that none goes on to the experiments
-        # still queued.
+        # Ctrl-C stops this process only (the workers ignore it): it stops the workers
+        # itself, so that none goes on to the experiments still queued.
         resource_tracker.ensure_running()   # it unblocks SIGINT here when it starts
         with sigint_held(children=True):
-            manager = ctx.Manager()
-            pool = ctx.Pool(jobs, initializer=signal.signal,
-                            initargs=(signal.SIGINT, signal.SIG_IGN))
+            manager = multiprocessing.get_context("spawn").Manager()
+        pool = worker_pool(jobs)
         queue = manager.Queue()
         listener = threading.Thread(target=_drain, args=(queue, relay), daemon=True)
         listener.start()
         work = partial(_experiment, out_dir=out_dir, formats=formats, animate=animate,
                        report=queue.put, view=view)
-        for outcome in pool.imap_unordered(work, structures_first(names)):
+        first, rest = one_of_each_structure({n: load_scenario(PREFIX + n) for n in names})
+        for outcome in pool.imap_unordered(work, first + rest):
             done[outcome.name] = outcome
             if on_done:
                 on_done(outcome)
@@ -183,21 +182,6 @@ def run_all(names: list[str], out_dir: Path, jobs: int = 1, formats=("png",),
     return [done[n] for n in names]
 
 
-def structures_first(names: list[str]) -> list[str]:
-    """``names`` with one experiment of each kernel structure first: workers then compile
-    different kernels side by side, and the experiments that share one find it in the cache
-    (two workers compiling the same structure at once would both pay for it)."""
-    from .assembly import structure  # noqa: PLC0415
-    from .loading import load_scenario  # noqa: PLC0415
-
-    seen, first, rest = set(), [], []
-    for name in names:
-        key = structure(load_scenario(PREFIX + name))
-        (rest if key in seen else first).append(name)
-        seen.add(key)
-    return first + rest
-
-
 def _drain(queue, relay) -> None:
     """Pass the workers' progress reports on until the ``None`` that ends them."""
     for item in iter(queue.get, None):
@@ -215,3 +199,4 @@ def finish(outcomes: list[Outcome], out_dir: Path, formats=("png",)) -> dict:
     rotation = save_rotation_figures(out_dir / "2", formats)
     results = [(load_scenario(PREFIX + o.name), o.summary, o.wall_s) for o in outcomes]
     return write_report(results, out_dir, rotation)
+
