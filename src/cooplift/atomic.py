@@ -1,5 +1,6 @@
 """Files written under a temporary name and renamed into place when complete, so that a reader
-never sees half a file, and the cleanup of what an interrupted writer leaves behind."""
+never sees half a file; the cleanup of what an interrupted writer leaves behind; Ctrl-C held
+over work it cannot cut cleanly, and worker processes that leave it to their parent."""
 
 from __future__ import annotations
 
