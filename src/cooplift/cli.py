@@ -385,18 +385,18 @@ def compile_(scenarios: Optional[list[str]] = typer.Argument(
     """Compile the scenarios' kernels into numba's cache ahead of their runs, so that each
     first run starts in seconds: for a container image or a cluster node prepared once.
 
-    Exit code 0, 2 for bad input (nothing is compiled), 130 when interrupted (what was
+    Exit code 0, 2 for bad input (no kernel is compiled), 130 when interrupted (what was
     compiled stays in the cache)."""
     from .loading import builtin_names, load_scenario
     from .precompile import prepare_all
     from .schema import ScenarioError
 
+    if jobs < 1:   # before loading: some scenarios' checks take seconds on a cold cache
+        _fail(f"--jobs: must be at least 1, got {jobs}")
     try:
         loaded = {name: load_scenario(name) for name in scenarios or builtin_names()}
     except ScenarioError as e:
         _fail(str(e))
-    if jobs < 1:
-        _fail(f"--jobs: must be at least 1, got {jobs}")
     names = list(loaded)
     jobs = min(jobs, len(names))
     t0 = time.perf_counter()
