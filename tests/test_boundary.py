@@ -5,6 +5,8 @@ warning), messages that point the right way, ``extends`` that replaces alternati
 import copy
 import math
 import re
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -75,6 +77,19 @@ def test_every_number_of_every_shipped_scenario_must_be_finite(name):
             # the leaf's own key in the path or, for a rule between fields, in the rule
             assert [k for k in named if k in keys] in (keys, keys[:-1]), (path, msg)
             assert keys[-1] in msg, (path, msg)
+
+
+def test_validating_every_shipped_scenario_imports_no_compiled_code():
+    """The schema validates in plain Python (docs/architecture.md): loading every built-in
+    scenario, the start checks of dynamic manipulators, cables and vehicle sets included,
+    leaves numba unimported in a fresh process (a dynamic manipulator's check compiled three
+    model functions, 11 s on an empty cache)."""
+    code = ("import sys, warnings; from cooplift.loading import builtin_names, load_scenario; "
+            "warnings.simplefilter('ignore'); [load_scenario(n) for n in builtin_names()]; "
+            "print(len(builtin_names())); sys.exit('numba' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, check=False)
+    assert done.returncode == 0 and int(done.stdout) >= 41, done.stderr
 
 
 def test_non_finite_matrices_say_not_finite_not_symmetric():

@@ -7,6 +7,7 @@ import pytest
 
 import cooplift as cl
 from cooplift.models import arm_dynamics as ad
+from cooplift.models import arm_statics
 from cooplift.models import manipulator as am
 from cooplift.loading import read_document
 from cooplift.schema import ScenarioError
@@ -60,6 +61,24 @@ def test_gravity_compensating_inputs_hover():
     y = _rk4(_plant(u), np.concatenate([Q_LEVEL, np.zeros(8)]), 2e-3, 2500)
     assert np.abs(y[:8] - Q_LEVEL).max() < 1e-9
     assert np.abs(y[8:]).max() < 1e-9
+
+
+def test_the_schemas_plain_hover_torques_are_the_compiled_statics_joint_torques():
+    """models/arm_statics.py's joint torques (plain numpy, for the schema's start check) equal
+    those of the compiled least-squares statics (static_inputs: G + J_a^T f through the
+    kinematics) to 1e-12 relative, at random configurations and pulls, for the thesis's three
+    axis choices, a joint offset and unequal links."""
+    rng = np.random.default_rng(3)
+    for axes in (am.AXES_BOTH_X, am.AXES_X_THEN_Y, am.AXES_BOTH_MINUS_X):
+        arm = am.ManipulatorParams(joint_axes=axes, m_links=(0.4, 0.7), l_links=(0.25, 0.15),
+                                   p_c1=tuple(rng.uniform(-0.05, 0.05, 3)))
+        for _ in range(5):
+            q, pull = rng.uniform(-1.2, 1.2, 8), rng.uniform(0.0, 5.0)
+            tau = ad.static_inputs(q, arm.to_array(), (0.0, 0.0, pull))[4:6]
+            assert np.abs(tau).max() > 0.05     # a configuration that loads the joints
+            np.testing.assert_allclose(arm_statics.hover_joint_torques(q, arm, pull), tau,
+                                       rtol=0.0, atol=1e-12 * np.abs(tau).max())
+    assert arm_statics.weight(arm) == pytest.approx((5.0 + 0.4 + 0.7) * 9.81, rel=1e-15)
 
 
 @pytest.fixture(scope="module")

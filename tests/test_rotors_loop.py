@@ -18,6 +18,7 @@ from cooplift import integrate
 from cooplift.assembly import build, params, state_layout
 from cooplift.geometry import quat_to_R
 from cooplift.loading import load_scenario, variant
+from cooplift.models import rotor_layout
 from cooplift.models import rotors as rot
 from cooplift.models.vehicle import OpenLoop, S_OMEGA, S_V, S_W, pack
 from cooplift.schema import ScenarioError
@@ -225,7 +226,7 @@ def test_overrides_reach_the_record():
                                                  "agent.rotors.tau_m": 0.02,
                                                  "agent.rotors.aero": True})
     r = sc.agent.rotors.vehicle_set()
-    np.testing.assert_array_equal(r.arms, rot.plus_layout(0.2)[0])
+    np.testing.assert_array_equal(r.arms, rotor_layout.plus_layout(0.2)[0])
     assert r.tau_m == 0.02 and r.k_eta == vehicle("thesis").k_eta
 
 

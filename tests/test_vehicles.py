@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cooplift import sensors
+from cooplift.models import rotor_layout
 from cooplift.models import rotors as rot
 from cooplift.models.vehicle import OpenLoop, pack
 from cooplift.vehicles import VEHICLES, vehicle
@@ -93,8 +94,8 @@ def test_allocation_is_rotorpys(rotorpy):
 
 
 def test_plus_layout_moments():
-    arms, dirs = rot.plus_layout(0.2)
-    A = rot.allocation(arms, dirs, 1e-6, 2e-8)
+    arms, dirs = rotor_layout.plus_layout(0.2)
+    A = rotor_layout.allocation(arms, dirs, 1e-6, 2e-8)
     # rotor 1 on +x: pitch -0.2 N m per N; rotor 4 on +y: roll +0.2; yaw 0.02 m alternating
     assert np.allclose(A, [[1, 1, 1, 1], [0, -0.2, 0, 0.2], [-0.2, 0, 0.2, 0],
                            [0.02, -0.02, 0.02, -0.02]], atol=1e-15)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .models import rotors as rot
+from .models import rotor_layout as rot
 
 G = 9.81   # m/s^2, the gravity of RotorPy's Multirotor and of the scenarios' default
 
@@ -95,7 +95,7 @@ class Vehicle:
         return rot.allocation(self.arms, self.directions, self.k_eta, self.k_m)
 
     def mixer(self):
-        """The mixer (n, 4), A^+ (:func:`cooplift.models.rotors.mixer_matrix`)."""
+        """The mixer (n, 4), A^+ (:func:`cooplift.models.rotor_layout.mixer_matrix`)."""
         return rot.mixer_matrix(self.allocation())
 
     def hover_speed(self, g=G):

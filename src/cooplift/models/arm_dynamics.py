@@ -21,9 +21,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..jit import jit
-from .manipulator import (IDX_G, IDX_M_1, IDX_M_2, IDX_M_B, N_Q, am_dynamics_ext, ee_jacobian,
-                          generalized_ee_force, gravity_vector, input_matrix, kinetic_energy,
-                          potential_energy)
+from .manipulator import (N_Q, am_dynamics_ext, ee_jacobian, generalized_ee_force,
+                          gravity_vector, input_matrix, kinetic_energy, potential_energy)
 
 #: The HS-77BB's stall torque at 6 V, 5.5 kg cm (thesis Ch. 7) [N m].
 HS77BB_TORQUE = 5.5 * 9.80665 / 100.0
@@ -90,10 +89,3 @@ def static_inputs(q, params, f_contact=(0.0, 0.0, 0.0)) -> np.ndarray:
     rhs = gravity_vector(q, params) + ee_jacobian(q, params).T @ np.asarray(f_contact, float)
     return np.linalg.lstsq(input_matrix(q, params), rhs, rcond=None)[0]
 
-
-def total_mass(params) -> float:
-    return float(params[IDX_M_B] + params[IDX_M_1] + params[IDX_M_2])
-
-
-def weight(params) -> float:
-    return total_mass(params) * float(params[IDX_G])

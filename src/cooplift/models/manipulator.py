@@ -41,12 +41,14 @@ from cooplift.geometry import cross, euler_to_R, hat, rotate_zyx
 from cooplift.models.manipulator_params import (  # noqa: F401 (the model's parameters, re-exported)
     AXES_BOTH_MINUS_X, AXES_BOTH_X, AXES_X_THEN_Y, SINGULAR_THRESHOLD, ManipulatorParams,
     q_from_thesis_order)
-from cooplift.models._manipulator_generated import (
-    PARAM_NAMES,
-    gravity_vector_generated,
-    inertia_matrix_generated,
-    inertia_matrix_partials_generated,
-)
+from cooplift.models import _manipulator_generated as generated
+from cooplift.models._manipulator_generated import PARAM_NAMES
+
+# The generated expressions are plain Python, so that the schema's start check can evaluate
+# G(q) without compiling (models/arm_statics.py); the model compiles them here.
+inertia_matrix_generated = jit(generated.inertia_matrix_generated)
+inertia_matrix_partials_generated = jit(generated.inertia_matrix_partials_generated)
+gravity_vector_generated = jit(generated.gravity_vector_generated)
 
 N_Q = 8
 N_PARAMS = len(PARAM_NAMES)

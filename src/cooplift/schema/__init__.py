@@ -4,7 +4,8 @@ A scenario file states every parameter it changes from the defaults; the default
 once. Every rejection names the field and the rule (:class:`ScenarioError`), so bad input never
 reaches the compiled core. This package validates only: loading files is loading.py, turning a
 valid scenario into the compiled core's parameters is assembly.py, and nothing here imports
-the compiled core (two start checks import a compiled model when they run).
+or compiles the compiled core (the start checks of cables and dynamic manipulators evaluate
+their statics in plain numpy: cable_statics.py, models/arm_statics.py).
 
 The sections of a file are modules: ``run`` ([simulation], [[claims]]), ``team`` ([payload],
 [contact], [attitude], [agent], [[agents]]), ``control``, ``manipulator``, ``disturbances``
@@ -172,12 +173,12 @@ class Scenario(_Model):
         """Joint limits that hold q_i(0), and actuators that can hold the team at hover: the
         joint torques of G(q) + J_a^T f (6.41) at q_i(0) with the base level and f the
         payload's weight share, and the rotors' total against the weight."""
-        from ..models import arm_dynamics  # noqa: PLC0415 (compiled; only for this check)
+        from ..models import arm_statics  # noqa: PLC0415 (only for this check)
 
         d, arm, g = self.manipulator.dynamic, self.manipulator, self.simulation.gravity
-        P = arm.params(g).to_array()
+        params = arm.params(g)
         share = self.payload.mass * g / len(self.agents)
-        need = arm_dynamics.weight(P) + share
+        need = arm_statics.weight(params) + share
         if 4 * d.rotor_thrust_limit < need:
             raise ValueError(f"manipulator.dynamic.rotor_thrust_limit: 4 x "
                              f"{d.rotor_thrust_limit:g} N is below the {need:.4g} N hover needs "
@@ -193,7 +194,7 @@ class Scenario(_Model):
                                      f"{hi:.4g}]")
             level = q.copy()
             level[3:5] = 0.0
-            tau = arm_dynamics.static_inputs(level, P, (0.0, 0.0, share))[4:6]
+            tau = arm_statics.hover_joint_torques(level, params, share)
             j = int(np.argmax(np.abs(tau)))
             if abs(tau[j]) > d.torque_limit:
                 raise ValueError(f"manipulator.dynamic.torque_limit: {d.torque_limit:.4g} N m is "

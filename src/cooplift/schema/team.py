@@ -144,8 +144,8 @@ class Rotors(_Model):
 
     def vehicle_set(self):
         """The vehicle (vehicles.Vehicle) of the named set with this block's fields."""
-        from .. import vehicles  # noqa: PLC0415 (its models are compiled; only when used)
-        from ..models import rotors as rot  # noqa: PLC0415
+        from .. import vehicles  # noqa: PLC0415 (only when used)
+        from ..models import rotor_layout as rot  # noqa: PLC0415
 
         base = vehicles.VEHICLES[self.vehicle]
         changes = {k: getattr(self, k) for k in ("k_eta", "k_m", "tau_m", "omega_min",
