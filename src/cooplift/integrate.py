@@ -503,7 +503,9 @@ def dopri5(y0, t_out, rtol, atol, h0, max_steps, p, log=True, log_last=True):
 def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_last, u, sig,
             K, ys, y_new, err, counts, core, euler, rotation, pd, geometric, adaptive, rigid, law,
             arms, hooks, cable, carry, external, dynamic, rotors, sensed):
-    """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]."""
+    """Fill rows 1.. of ``Y`` and rows 0.. of ``S``; ``counts`` = [valid rows, steps]. The
+    last row's evaluation is the first stage of a step that is not taken: the closed loop has
+    one call site (see _steps), and compiling a second inlined copy of it took ~40 % longer."""
     m = y.size
     n_out = t_out.size
     logging = S.shape[0] > 0
@@ -513,38 +515,36 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
     counts[0] = n_out
     for k in range(n_out):
         last = k == n_out - 1
-        if last:
-            if logging and log_last:
-                closed_loop(t, y, u, K[0], sig, status_last, True, True, core, euler, rotation,
-                            pd, geometric, adaptive, rigid, law, arms, hooks, cable, carry,
-                            external, dynamic, rotors, sensed)
-                for c in range(sig.size):
-                    S[k, c] = sig[c]
+        if last and not (logging and log_last):
             break
-        while t < t_out[k + 1]:
-            if steps >= max_steps:
+        while last or t < t_out[k + 1]:
+            if steps >= max_steps and not last:
                 status[0] = STEP_LIMIT
                 status[1] = -1
                 status[2] = h
                 status[3] = t
                 counts[0], counts[1] = k + 1, steps
                 return
-            end = t + h >= t_out[k + 1]
-            hs = t_out[k + 1] - t if end else h
-            for s in range(7):   # one call site, inlined (see _steps)
+            end = last or t + h >= t_out[k + 1]
+            hs = 0.0 if last else t_out[k + 1] - t if end else h
+            for s in range(7):
                 for c in range(m):
                     ys[c] = y[c]
                 for j in range(s):
                     if _A[s, j] != 0.0:
                         for c in range(m):
                             ys[c] += hs * _A[s, j] * K[j, c]
-                log = logging and s == 0 and t == t_out[k]   # a step from row k's state
-                closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status, log, True, core, euler,
-                            rotation, pd, geometric, adaptive, rigid, law, arms, hooks, cable,
-                            carry, external, dynamic, rotors, sensed)
+                log = logging and s == 0 and (last or t == t_out[k])   # from row k's state
+                closed_loop(t + _C[s] * hs, ys, u, K[s], sig, status_last if last else status,
+                            log, True, core, euler, rotation, pd, geometric, adaptive, rigid,
+                            law, arms, hooks, cable, carry, external, dynamic, rotors, sensed)
                 if log:
                     for c in range(sig.size):
                         S[k, c] = sig[c]
+                if last:
+                    break
+            if last:
+                break
             for c in range(m):
                 y_new[c] = y[c]
                 err[c] = 0.0
@@ -572,6 +572,8 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
                     h = hs * fac
             else:
                 h = hs * max(0.2, 0.9 * e ** -0.2) if np.isfinite(e) else 0.2 * hs
+        if last:
+            break
         for c in range(m):
             Y[k + 1, c] = y[c]
     counts[1] = steps
