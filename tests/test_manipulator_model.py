@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from cooplift.geometry import euler_to_R, vee
 from cooplift.models import manipulator as am
-from cooplift.models.manipulator import inertia_matrix_partials_generated
+from cooplift.models._manipulator_generated import inertia_matrix_partials_generated
 
 FD_STEP = 1e-3
 # Fourth-order central differences with h = 1e-3: truncation ~h^4/30 ~ 3e-14, rounding ~eps/h ~ 2e-13
