@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import csr_array
-from scipy.sparse.csgraph import connected_components
 
 
 def laplacian(graph, n: int) -> np.ndarray:
@@ -59,6 +57,10 @@ def is_connected(L: np.ndarray) -> bool:
     """Whether the graph of a Laplacian is connected: one component of its non-zero pattern,
     whatever the scale of the weights (a threshold on lambda_2 is not scale-free). The diagonal
     adds only self-loops, which connect nothing."""
+    # imported here: scipy.sparse is 0.3 s of importing the core, and only graphs need it
+    from scipy.sparse import csr_array  # noqa: PLC0415
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
     return connected_components(csr_array(L != 0), directed=False, return_labels=False) == 1
 
 
