@@ -57,6 +57,29 @@ def test_pettingzoo_parallel_api_test_passes():
     assert np.allclose(obs["quad_2"][-3:], [M0[1], M0[0], 0.0])
 
 
+def test_a_state_beyond_float32_is_observed_finite_without_a_warning():
+    """A step that diverges (the one that ends its episode; once under the API test's random
+    actions) gave inf observations and numpy's overflow warning from the cast to float32: the
+    observations are clipped to float32's range, NaN left NaN, in both APIs."""
+    import warnings
+    from cooplift.envs.team import float32
+    top = np.finfo(np.float32).max
+    single = TransportEnv(BASE, overrides=SHORT)
+    parallel = TransportParallelEnv(BASE, overrides=SHORT)
+    single.reset(seed=0)
+    parallel.reset(seed=0)
+    single.team.OBS[0] *= 1e40          # the readings and the state a diverging step leaves
+    parallel.team.copies.Y[0] *= 1e40
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        o = float32(np.array([1e39, -1e300, 2.5, np.nan]))
+        observed = [single.team.observe()[0], *parallel._observe().values()]
+    assert o.dtype == np.float32 and list(o[:3]) == [top, -top, np.float32(2.5)]
+    assert np.isnan(o[3])
+    for obs in observed:
+        assert obs.dtype == np.float32 and np.all(np.isfinite(obs)) and np.abs(obs).max() == top
+
+
 def test_seeded_resets_give_identical_episodes():
     rng = np.random.default_rng(7)
     actions = rng.uniform(-0.05, 0.05, (30, 3, 3))

@@ -11,7 +11,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
-from .team import Team
+from .team import Team, float32
 
 #: Per-agent reward terms (each <= 0) and their default weights; ``team`` weighs the shared
 #: reward of TransportEnv (its terms and weights: ``reward``).
@@ -110,7 +110,8 @@ class TransportParallelEnv(ParallelEnv):
         o = b[self._gather]
         o[:, 3:6] -= c.Y0[0, self._i_x] + t.D[0]   # x_i - x_i(0) - int v^d dt (after v_d)
         o *= self._scale
-        return {a: o[i].astype(np.float32) for i, a in enumerate(self.possible_agents)}
+        o = float32(o)
+        return {a: o[i] for i, a in enumerate(self.possible_agents)}
 
     def reset(self, seed: Optional[int] = None, options: Optional[dict] = None):
         if seed is not None or self._np_random is None:

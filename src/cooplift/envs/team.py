@@ -42,6 +42,14 @@ REWARD_TERMS = {
     "effort": "-mean_i ((T_i - F_h,i) / F_h,i)^2: thrust effort about hover",
 }
 E3 = np.array([0.0, 0.0, 1.0])
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def float32(a) -> np.ndarray:
+    """``a`` as float32, observations beyond float32's range clipped to it: a step that
+    diverges (the one that ends its episode) gives a finite observation, without numpy's
+    overflow warning; NaN stays NaN."""
+    return np.clip(a, -_FLOAT32_MAX, _FLOAT32_MAX).astype(np.float32)
 
 
 def _agent_cols(n, name, j=None):
@@ -228,8 +236,8 @@ class Team:
         self.copies.run(self._run)
 
     def observe(self) -> np.ndarray:
-        """Normalized observations (K, obs_size), float32."""
-        return self.OBS.astype(np.float32)
+        """Normalized observations (K, obs_size), float32 (:func:`float32`)."""
+        return float32(self.OBS)
 
     def terms(self, k: int) -> dict:
         return dict(zip(REWARD_TERMS, self.TERMS[k].tolist()))

@@ -72,7 +72,7 @@ class TransportEnv(gym.Env):
             info["termination"] = self._done = team.reason(0)
         elif truncated[0]:
             self._done = "truncated at simulation.t_final"
-        return (team.OBS[0].astype(np.float32), float(team.reward()[0]), bool(terminated[0]),
+        return (team.observe()[0], float(team.reward()[0]), bool(terminated[0]),
                 bool(truncated[0]), info)
 
     def law_action(self) -> np.ndarray:
