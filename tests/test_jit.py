@@ -94,7 +94,9 @@ def test_the_cache_key_covers_every_module_compiled_code_reads():
 
 def test_an_edit_outside_the_compiled_sources_keeps_the_cache(tmp_path):
     """The cache key changes with an edit to a compiled module or to any module it imports,
-    not with an edit to the command line; a new compiling module brings its imports in."""
+    not with an edit to the command line, the schema or the assembly (whose records reach
+    compiled code as arguments, typed at each call); a new compiling module brings its
+    imports in."""
     import shutil
     from pathlib import Path
 
@@ -111,6 +113,8 @@ def test_an_edit_outside_the_compiled_sources_keeps_the_cache(tmp_path):
 
     key = source_key(pkg)
     for path, changes in [("cli.py", False), ("reproduce.py", False), ("loading.py", False),
+                          ("schema/team.py", False), ("assembly.py", False),   # run time values
+                          ("envs/copies.py", False),     # calls kernels, compiles none
                           ("vec3.py", True),             # imported by compiled modules
                           ("models/vehicle.py", True),   # compiles code itself
                           ("loading.py", False)]:

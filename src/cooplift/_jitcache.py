@@ -5,8 +5,8 @@ calls (in another module) does, so an edited model could silently run stale mach
 Keying the cache directory on a hash of the sources compiled code can see rules that out:
 every module that compiles code (it imports numba or the package's ``jit``) and every module
 of the package these import, at any depth, lazily or not. An edit to the rest (the command
-line, loading, the figures, the reports, the learning environments' Python side) keeps the
-cache, so the next run does not compile again.
+line, the schema, loading and assembly, the figures, the reports, the learning environments'
+Python side) keeps the cache, so the next run does not compile again.
 """
 
 from __future__ import annotations

@@ -17,11 +17,9 @@ non-finite state) and returns how far it got.
 from __future__ import annotations
 
 import numpy as np
-from numba import typeof
-
 from . import plant, signals
 from .control.external import EXT_OFF, External
-from .jit import inline, jit, kernel, kernel_nrt
+from .jit import entry, inline, jit, kernel, kernel_nrt
 from .params import Core
 from .status import NONFINITE, OK, STEP_LIMIT
 from .system import closed_loop
@@ -268,8 +266,7 @@ class _Evaluator:
             self.args = (w.y, 0.0, 0.0, 1, 0, False, A, B, C, self.T, np.empty((2, m)),
                          self.S, w.status, w.status_last, w.u, w.sig, w.K, w.ys, w.y_new, *p)
             kernel = _for(p, _steps)
-        kernel(*self.args)   # compile, or load from the cache
-        self.call = kernel.overloads[tuple(typeof(a) for a in self.args)].entry_point
+        self.call = entry(kernel, self.args)
         self.dopri5 = dopri5
 
     def __call__(self, t, y):

@@ -25,7 +25,7 @@ from __future__ import annotations
 import copy
 from types import FunctionType
 
-from numba import config, njit, types
+from numba import config, njit, typeof, types
 from numba.core import ir
 from numba.core.analysis import compute_cfg_from_blocks, dead_branch_prune
 from numba.core.compiler import CompilerBase, DefaultPassBuilder
@@ -184,3 +184,11 @@ kernel = njit(cache=True, error_model="numpy", _nrt=False, nogil=True, no_cfunc_
 #: callee that returns a new array.
 kernel_nrt = njit(cache=True, error_model="numpy", nogil=True, no_cfunc_wrapper=True,
                   pipeline_class=_Compiler)
+
+
+def entry(dispatcher, args):
+    """The compiled entry point of ``dispatcher`` for ``args`` (compiled, or loaded from the
+    cache, by one call with them), to call without numba's dispatch: microseconds a call
+    with a kernel's many arguments."""
+    dispatcher(*args)
+    return dispatcher.overloads[tuple(typeof(a) for a in args)].entry_point

@@ -7,18 +7,13 @@ step has some fifty of them). The meaning of each number is in envs/team.py.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, typeof
+from numba import njit
+
+from ..jit import entry  # noqa: F401 (the environments' kernels are called through it)
 
 FORCE, THRUST_ATTITUDE, RESIDUAL = 0, 1, 2
 #: FLAGS[k, 0]: why copy k's episode ended.
 RUNNING, FAILED, THRUST, TILT, LOST, TRUNCATED = range(6)
-
-
-def entry(dispatcher, args):
-    """The compiled entry point of ``dispatcher`` for ``args``, to call without numba's
-    dispatch (microseconds a call with this many arguments)."""
-    dispatcher(*args)
-    return dispatcher.overloads[tuple(typeof(a) for a in args)].entry_point
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -21,12 +21,12 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Optional
 
 import numpy as np
-from numba import typeof
 
 from .. import integrate
 from ..assembly import build, state_layout
 from ..control.external import External
 from ..schema import Scenario
+from . import compiled
 
 #: Fewest copies per thread worth a thread's hand-off (about 20 us).
 MIN_PER_THREAD = 8
@@ -103,9 +103,7 @@ class Copies:
                       np.zeros((K, m)), np.zeros((K, m)), self.M_c, self.agent, self.refs,
                       self.hooks, mode, self.F, self.F1, self.own,
                       *(getattr(self.p, f) for f in SHARED))
-        kernel = integrate._copies
-        kernel(0, 0, *self._args)   # compile, or load from the on-disk cache
-        self._call = self.call = kernel.overloads[tuple(typeof(a) for a in (0, 0) + self._args)].entry_point
+        self._call = self.call = compiled.entry(integrate._copies, (0, 0) + self._args)
         self.threads = max(1, min(threads or os.cpu_count() or 1, K // MIN_PER_THREAD))
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         bounds = np.linspace(0, K, self.threads + 1).astype(int)
