@@ -123,3 +123,30 @@ def test_an_edit_outside_the_compiled_sources_keeps_the_cache(tmp_path):
         key = new
     (pkg / "models" / "new_law.py").write_text("from ..jit import jit\nfrom .. import loading\n")
     assert key_after("loading.py", "\nEDITED = 2\n") != key   # now compiled code imports it
+
+
+def test_numba_disable_jit_runs_the_same_code_as_plain_python(tmp_path):
+    """NUMBA_DISABLE_JIT=1 (the README's way to debug the compiled core) runs the kernels as
+    Python: 0.05 s of four structures, fixed-step and Dormand-Prince, give the compiled bits,
+    the geometric loop of 3.2.3 within 1e-11 relative (measured 1.6e-12: its libm calls differ
+    from LLVM's in the last bits). It raised AttributeError before (integrate._NRT)."""
+    import cooplift as cl
+
+    names = ["thesis/3.2.2", "thesis/5.5.3-a", "vehicles/4.2.5-rotors", "thesis/3.2.3"]
+    short = {"simulation.t_final": 0.05}
+    code = ("import sys, numpy as np, cooplift as cl; "
+            "np.savez(sys.argv[1], *[cl.simulate(cl.variant(cl.load_scenario(n), "
+            f"{short!r})).states for n in sys.argv[2:]])")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "plain.npz"), *names],
+                          env=env, capture_output=True, text=True, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    plain = np.load(tmp_path / "plain.npz")
+    for k, name in enumerate(names):
+        Y = cl.simulate(cl.variant(cl.load_scenario(name), short)).states
+        Y_plain = plain[f"arr_{k}"]
+        assert Y.shape == Y_plain.shape == (6, Y.shape[1]), name
+        if name == "thesis/3.2.3":
+            np.testing.assert_allclose(Y_plain, Y, rtol=0, atol=1e-11 * np.abs(Y).max())
+        else:
+            np.testing.assert_array_equal(Y_plain, Y, err_msg=name)

@@ -578,7 +578,7 @@ def _dopri5(y, t_out, rtol, atol, h0, max_steps, log_last, Y, S, status, status_
 
 # The same kernels with reference counting, for the structures whose models allocate (the
 # aerial manipulators on their full dynamics); each structure has its own cache entry.
-_NRT = {_steps: kernel_nrt(_steps.py_func), _dopri5: kernel_nrt(_dopri5.py_func)}
+_NRT = {k: kernel_nrt(getattr(k, "py_func", k)) for k in (_steps, _dopri5)}   # plain: no JIT
 
 
 def _for(p, k):

@@ -189,6 +189,8 @@ kernel_nrt = njit(cache=True, error_model="numpy", nogil=True, no_cfunc_wrapper=
 def entry(dispatcher, args):
     """The compiled entry point of ``dispatcher`` for ``args`` (compiled, or loaded from the
     cache, by one call with them), to call without numba's dispatch: microseconds a call
-    with a kernel's many arguments."""
+    with a kernel's many arguments. Under NUMBA_DISABLE_JIT, the Python function itself."""
+    if config.DISABLE_JIT:
+        return dispatcher
     dispatcher(*args)
     return dispatcher.overloads[tuple(typeof(a) for a in args)].entry_point
