@@ -391,7 +391,7 @@ def compile_(scenarios: Optional[list[str]] = typer.Argument(
     from .precompile import prepare_all
     from .schema import ScenarioError
 
-    if jobs < 1:   # before loading: some scenarios' checks take seconds on a cold cache
+    if jobs < 1:   # before loading: every built-in scenario takes about a second
         _fail(f"--jobs: must be at least 1, got {jobs}")
     try:
         loaded = {name: load_scenario(name) for name in scenarios or builtin_names()}

@@ -17,6 +17,7 @@ non-finite state) and returns how far it got.
 from __future__ import annotations
 
 import numpy as np
+
 from . import plant, signals
 from .control.external import EXT_OFF, External
 from .jit import entry, inline, jit, kernel, kernel_nrt
