@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..jit import entry  # noqa: F401 (the environments' kernels are called through it)
+# the environments reach jit.entry through here: a module importing jit counts as compiling
+# code, and its imports as what compiled code sees, for the cache key (_jitcache.py)
+from ..jit import entry  # noqa: F401
 
 FORCE, THRUST_ATTITUDE, RESIDUAL = 0, 1, 2
 #: FLAGS[k, 0]: why copy k's episode ended.

@@ -38,5 +38,5 @@ def hover_joint_torques(q, params: ManipulatorParams, pull: float) -> np.ndarray
         unit[link], unit[_G] = 1.0, 1.0
         return gravity_vector_generated(q, unit)[6:8]
 
-    ee = 2.0 * (link_height_gradient(_M_2) - link_height_gradient(_M_1))
-    return gravity_vector_generated(q, P)[6:8] + pull * ee
+    dz_ee = 2.0 * (link_height_gradient(_M_2) - link_height_gradient(_M_1))
+    return gravity_vector_generated(q, P)[6:8] + pull * dz_ee
