@@ -199,4 +199,3 @@ def finish(outcomes: list[Outcome], out_dir: Path, formats=("png",)) -> dict:
     rotation = save_rotation_figures(out_dir / "2", formats)
     results = [(load_scenario(PREFIX + o.name), o.summary, o.wall_s) for o in outcomes]
     return write_report(results, out_dir, rotation)
-
